@@ -2,6 +2,8 @@
 neural networks*. A flat public namespace over dynamics, controllers, baselines and training."""
 
 from .baselines import (
+    AGMResult,
+    adjoint_gradient_method,
     BaseStockSolution,
     CDIGridResult,
     DirectResult,
@@ -48,6 +50,12 @@ from .dynamics import (
     ControlledVectorField,
     DualSourcing,
     GeneralizedLotkaVolterra,
+    Graph,
+    Kuramoto,
+    critical_coupling,
+    order_parameter,
+    sync_loss,
+    two_phase_loss,
     PredatorPreyABM,
     SingleSourcing,
     Solution,
@@ -70,6 +78,8 @@ __all__ = [
     "PredatorPreyABM", "ABMState", "RemovalNNC", "removal_control",
     "ControlledVectorField", "ClosedLoop", "Solution", "solve", "BlockMove", "constant_control_trajectory",
     "GeneralizedLotkaVolterra", "NODEC", "ContinuousCost",
+    "Graph", "Kuramoto", "critical_coupling", "order_parameter", "sync_loss", "two_phase_loss",
+    "adjoint_gradient_method", "AGMResult",
     "fit_linear_response", "controlled_rollout", "ControlledRun", "reached_means", "j2_loss",
     "FiniteHorizonCost",
     "NNC", "mlp", "BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory", "SigmoidBound", "ClampBound", "FloorPositivePart", "RoundSTE", "BoundedInteger",

@@ -1,0 +1,221 @@
+"""Kuramoto oscillators: the sparse coupling, K*, the order parameter and the adjoint-gradient method."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from neuralcontrol.baselines.adjoint_gradient import adjoint_gradient_method, agm_gradient, piecewise_forward
+from neuralcontrol.dynamics.kuramoto import (
+    Graph,
+    Kuramoto,
+    coupling,
+    coupling_jvp,
+    critical_coupling,
+    order_parameter,
+    order_parameter_pairs,
+    sync_loss,
+    two_phase_loss,
+)
+from neuralcontrol import solve
+
+
+def small_graph(n=9, p=0.5, seed=1):
+    g = Graph.erdos_renyi(n, p, torch.Generator().manual_seed(seed))
+    assert g.n_edges > n  # connected enough to be interesting for these seeds
+    return g
+
+
+def dense_coupling(A, theta):
+    return (A * torch.sin(theta[..., None, :] - theta[..., :, None])).sum(-1)
+
+
+def test_sparse_coupling_and_its_backward_match_the_dense_formula():
+    g = small_graph()
+    A = g.adjacency()
+    theta = torch.randn(3, g.n, dtype=torch.float64, requires_grad=True)
+    assert torch.allclose(coupling(g, theta), dense_coupling(A, theta), atol=1e-14)
+    v = torch.randn(3, g.n, dtype=torch.float64)
+    grad, = torch.autograd.grad((coupling(g, theta) * v).sum(), theta)
+    grad_dense, = torch.autograd.grad((dense_coupling(A, theta) * v).sum(), theta)
+    assert torch.allclose(grad, grad_dense, atol=1e-13)
+    _, Jv = coupling_jvp(g, theta.detach(), v)  # J is symmetric, so J v = J^T v
+    assert torch.allclose(Jv, grad_dense, atol=1e-13)
+
+
+def test_lattice_edges_open_and_periodic():
+    open_, torus = Graph.lattice(4, 5), Graph.lattice(4, 5, periodic=True)
+    assert open_.n_edges == 4 * 4 + 3 * 5 and torus.n_edges == 2 * 20
+    degree = open_.adjacency().sum(1)
+    assert degree.min() == 2 and degree.max() == 4  # corners and the interior
+    assert (torus.adjacency().sum(1) == 4).all()
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_critical_coupling_against_a_dense_pseudo_inverse(seed):
+    g = small_graph(seed=seed)
+    omega = torch.randn(g.n, generator=torch.Generator().manual_seed(seed), dtype=torch.float64) * 0.2
+    A = g.adjacency().numpy()
+    x = np.linalg.pinv(np.diag(A.sum(1)) - A) @ omega.numpy()
+    i, j = g.edges.T.numpy()
+    edge_max = np.abs(x[i] - x[j]).max()
+    # A sparse solve and a dense SVD-based pseudo-inverse: agreement to rounding.
+    assert critical_coupling(g, omega, "paper") == pytest.approx(edge_max, rel=1e-9)
+    assert critical_coupling(g, omega, "dorfler") == pytest.approx(g.n * edge_max, rel=1e-9)
+    assert critical_coupling(g, omega, "reference_code") == pytest.approx(g.n * (x.max() - x.min()), rel=1e-9)
+
+
+def test_critical_coupling_on_a_disconnected_graph_uses_each_component():
+    g = Graph(6, [(0, 1), (1, 2), (3, 4), (4, 5)])
+    omega = np.array([0.1, -0.2, 0.3, 0.5, 0.0, -0.1])
+    A = g.adjacency().numpy()
+    x = np.linalg.pinv(np.diag(A.sum(1)) - A) @ omega
+    i, j = g.edges.T.numpy()
+    assert critical_coupling(g, omega, "paper") == pytest.approx(np.abs(x[i] - x[j]).max(), rel=1e-9)
+
+
+def test_above_the_critical_coupling_the_phases_lock():
+    g = small_graph()
+    omega = torch.randn(g.n, generator=torch.Generator().manual_seed(5), dtype=torch.float64) * 0.2
+    theta0 = torch.randn(1, g.n, generator=torch.Generator().manual_seed(6), dtype=torch.float64)
+    K_star = critical_coupling(g, omega, "dorfler")  # the threshold for the K/n dynamics
+    one = lambda t, x: torch.ones(1, 1, dtype=x.dtype)  # noqa: E731
+    t = torch.linspace(0.0, 300.0, 3, dtype=torch.float64)
+    locked = Kuramoto(g, omega, 3 * K_star)
+    theta = solve(locked, one, theta0, t, rtol=1e-10, atol=1e-12).x[-1]
+    speeds = locked.f(None, theta, torch.ones(1, 1, dtype=theta.dtype))
+    # Locked: all frequencies equal (to the decay left after t = 300) and the phases bunched.
+    assert float(speeds.max() - speeds.min()) < 1e-6
+    assert float(order_parameter(theta)[0]) > 0.95
+    drifting = Kuramoto(g, omega, 0.3 * K_star)
+    theta = solve(drifting, one, theta0, t, rtol=1e-10, atol=1e-12).x[-1]
+    speeds = drifting.f(None, theta, torch.ones(1, 1, dtype=theta.dtype))
+    assert float(speeds.max() - speeds.min()) > 1e-2  # well below K*, no locked state
+
+
+def test_order_parameter_forms_agree_and_identical_phases_give_one():
+    theta = torch.randn(4, 30, dtype=torch.float64)
+    assert torch.allclose(order_parameter(theta), order_parameter_pairs(theta), atol=1e-12)
+    same = torch.full((2, 30), 0.7, dtype=torch.float64)
+    assert torch.allclose(order_parameter(same), torch.ones(2, dtype=torch.float64), atol=1e-15)
+    assert torch.allclose(order_parameter_pairs(same), torch.ones(2, dtype=torch.float64), atol=1e-14)
+
+
+def test_sync_loss_counts_each_edge_once_with_the_half():
+    g = small_graph()
+    theta = torch.randn(2, g.n, dtype=torch.float64)
+    A = g.adjacency()
+    d = theta[:, None, :] - theta[:, :, None]
+    paper = 0.5 * (A * torch.sin(d) ** 2).sum((-1, -2))
+    assert torch.allclose(sync_loss(g, theta), paper, atol=1e-13)
+    assert torch.allclose(sync_loss(g, theta, half=False), 2 * paper, atol=1e-13)
+
+
+def test_two_phase_losses():
+    upper = torch.tensor([True, True, False, False])
+    at_targets = torch.tensor([[math.pi / 4, math.pi / 4, -math.pi / 4, -math.pi / 4]], dtype=torch.float64)
+    assert float(two_phase_loss(at_targets, upper)) == pytest.approx(0, abs=1e-15)
+    assert float(two_phase_loss(at_targets, upper, convention="reference_code")) == pytest.approx(0, abs=1e-15)
+    swapped = -at_targets  # the paper's |theta| form does not care which half goes where; the code's does
+    assert float(two_phase_loss(swapped, upper)) == pytest.approx(0, abs=1e-15)
+    assert float(two_phase_loss(swapped, upper, convention="reference_code")) == pytest.approx(2 * (math.pi / 2) ** 2)
+
+
+def tiny_problem():
+    g = small_graph(8, 0.5, seed=1)
+    omega = torch.randn(8, generator=torch.Generator().manual_seed(2), dtype=torch.float64) * 0.2
+    theta0 = torch.randn(1, 8, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    return Kuramoto(g, omega, 5.0), theta0
+
+
+@pytest.mark.parametrize("steps", [8, 32])
+def test_agm_adjoint_gradient_matches_autograd_of_the_discretised_loss(steps):
+    # The continuous adjoint (Eq. AGM) against autograd through the same RK4 forward solve of J8. They
+    # differ by the discretisation only: O(h^2) from the trapezoidal gradient integral, measured here
+    # as 4.7e-5 (8 steps per piece) and 2.9e-6 (32): the tolerance is 2x those.
+    system, theta0 = tiny_problem()
+    T, M = 0.5, 10
+    grid = torch.linspace(0, T, M + 1, dtype=torch.float64)
+    u = (1 + torch.rand(M, generator=torch.Generator().manual_seed(4), dtype=torch.float64)).requires_grad_(True)
+    nodes, theta, c = piecewise_forward(system, theta0, grid, u, steps_per_interval=steps)
+    autograd_grad, = torch.autograd.grad(sync_loss(system.graph, theta[-1]).sum(), u)
+    theta_T = theta[-1].detach().requires_grad_(True)
+    lam_T, = torch.autograd.grad(sync_loss(system.graph, theta_T).sum(), theta_T)
+    with torch.no_grad():
+        adjoint = agm_gradient(system, grid, u.detach(), nodes, theta.detach(), c.detach(), lam_T) * (T / M)
+    error = float((adjoint - autograd_grad).abs().max() / autograd_grad.abs().max())
+    assert error < {8: 1e-4, 32: 6e-6}[steps]
+
+
+@pytest.mark.parametrize("integrator", ["dopri5", "reference"])
+def test_agm_adaptive_gradients_are_close_to_autograd(integrator):
+    # The adaptive set-ups store theta on the control grid only (10 pieces here), so their gradient is
+    # first order in the grid spacing: measured 1.0e-3 (interpolated) and 1.8e-3 (nearest); bound 5e-3.
+    system, theta0 = tiny_problem()
+    T, M = 0.5, 10
+    grid = torch.linspace(0, T, M + 1, dtype=torch.float64)
+    u = (1 + torch.rand(M, generator=torch.Generator().manual_seed(4), dtype=torch.float64)).requires_grad_(True)
+    _, theta, _ = piecewise_forward(system, theta0, grid, u, steps_per_interval=64)
+    reference, = torch.autograd.grad(sync_loss(system.graph, theta[-1]).sum(), u)
+    with torch.no_grad():
+        nodes, theta, c = piecewise_forward(system, theta0, grid, u, integrator=integrator)
+    theta_T = theta[-1].clone().requires_grad_(True)
+    lam_T, = torch.autograd.grad(sync_loss(system.graph, theta_T).sum(), theta_T)
+    with torch.no_grad():
+        adjoint = agm_gradient(system, grid, u.detach(), nodes, theta, c, lam_T, integrator=integrator) * (T / M)
+    assert float((adjoint - reference).abs().max() / reference.abs().max()) < 5e-3
+
+
+def test_agm_lowers_the_loss_and_stops_at_the_target_order():
+    system, theta0 = tiny_problem()
+    result = adjoint_gradient_method(system, theta0, 0.5, lr=0.05, iterations=50, intervals=10,
+                                     steps_per_interval=4, target_order=0.99)
+    losses = [row["loss"] for row in result.history]
+    assert losses[-1] < losses[0]
+    assert result.order >= 0.99 and result.iterations < 50
+    assert result.evaluations["forward"] == (result.iterations + 1) * (10 * 4 * 4 + 1)
+    assert result.evaluations["adjoint"] == result.iterations * 10 * 2 * 4
+
+
+def test_bad_input_raises_value_error():
+    with pytest.raises(ValueError, match="symmetric"):
+        Graph.from_adjacency(np.array([[0, 1], [0, 0]]))
+    with pytest.raises(ValueError, match="diagonal"):
+        Graph.from_adjacency(np.eye(2))
+    g = small_graph()
+    with pytest.raises(ValueError, match="K"):
+        Kuramoto(g, torch.zeros(g.n), -1.0)
+    with pytest.raises(ValueError, match="omega"):
+        Kuramoto(g, torch.zeros(g.n + 1), 1.0)
+    with pytest.raises(ValueError, match="omega"):
+        critical_coupling(g, np.zeros(g.n - 1))
+    with pytest.raises(ValueError, match="convention"):
+        critical_coupling(g, np.zeros(g.n), "edges")
+    with pytest.raises(ValueError, match="edges"):
+        Graph(3, [(0, 3)])
+    with pytest.raises(ValueError, match="twice"):
+        Graph(3, [(0, 1), (1, 0)])
+    system, theta0 = tiny_problem()
+    with pytest.raises(ValueError, match="theta0"):
+        adjoint_gradient_method(system, torch.zeros(1, 7, dtype=torch.float64), 0.5, lr=0.1)
+    with pytest.raises(ValueError, match="theta0"):
+        adjoint_gradient_method(system, torch.full((1, 8), float("nan"), dtype=torch.float64), 0.5, lr=0.1)
+    with pytest.raises(ValueError, match="steps_per_interval"):
+        adjoint_gradient_method(system, theta0, 0.5, lr=0.1, steps_per_interval=3)
+    with pytest.raises(ValueError, match="u0"):
+        adjoint_gradient_method(system, theta0, 0.5, lr=0.1, intervals=10, u0=torch.ones(9, dtype=torch.float64))
+    with pytest.raises(ValueError, match="upper"):
+        two_phase_loss(theta0, torch.ones(7, dtype=torch.bool))
+
+
+@pytest.mark.parametrize("device", ["cpu", pytest.param("cuda", marks=pytest.mark.skipif(
+    not torch.cuda.is_available(), reason="no GPU here"))])
+def test_kuramoto_and_agm_run_on_the_given_device(device):
+    system, theta0 = tiny_problem()
+    system = Kuramoto(system.graph, system.omega.to(device), system.K)
+    theta0 = theta0.to(device)
+    c = coupling(system.graph, theta0)
+    assert c.device.type == device
+    result = adjoint_gradient_method(system, theta0, 0.5, lr=0.05, iterations=1, intervals=4, steps_per_interval=2)
+    assert result.u.device.type == device and math.isfinite(result.loss)
