@@ -8,21 +8,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
+import sys
 from datetime import datetime, timezone
 from pathlib import Path
 
-LOAD_WARNING = 1.2  # 1-minute load average above which timings are suspect on this 2-core machine
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks/machine.py
+from machine import LOAD_WARNING, cpu_model  # noqa: E402
 
 
 def main():
