@@ -6,7 +6,7 @@ PYTHON ?= python3
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test setup notebooks html html-strict clean benchmark-inventory benchmark-predator-prey
+.PHONY: book test setup notebooks html html-strict clean benchmark-inventory benchmark-predator-prey benchmark-kuramoto
 
 setup: $(STAMP)
 
@@ -45,3 +45,7 @@ benchmark-inventory: setup
 # On demand, not in CI: Mesa's wolf-sheep model against this library's ABM (Mesa gets its own venv).
 benchmark-predator-prey: setup
 	bash benchmarks/predator_prey/run.sh
+
+# On demand, not in CI: NODEC against the adjoint-gradient method on Kuramoto lattices, n = 400 to 10 000.
+benchmark-kuramoto: setup
+	bash benchmarks/kuramoto/run.sh

@@ -23,5 +23,6 @@ parts:
     chapters:
       - file: book/conclusions
       - file: book/scorecard
+      - file: book/errata
       - file: book/api
       - file: book/bibliography
