@@ -2,6 +2,9 @@
 neural networks*. A flat public namespace over dynamics, controllers, baselines and training."""
 
 from .baselines import (
+    CUBIC_VELOCITY_PROBLEM,
+    J10_OPTIMUM,
+    cubic_velocity_optimum,
     AGMResult,
     adjoint_gradient_method,
     BaseStockSolution,
@@ -50,6 +53,7 @@ from .dynamics import (
     ControlledVectorField,
     DualSourcing,
     GeneralizedLotkaVolterra,
+    CubicVelocity,
     Graph,
     Kuramoto,
     critical_coupling,
@@ -78,7 +82,7 @@ __all__ = [
     "PredatorPreyABM", "ABMState", "RemovalNNC", "removal_control",
     "ControlledVectorField", "ClosedLoop", "Solution", "solve", "BlockMove", "constant_control_trajectory",
     "GeneralizedLotkaVolterra", "NODEC", "ContinuousCost",
-    "Graph", "Kuramoto", "critical_coupling", "order_parameter", "sync_loss", "two_phase_loss",
+    "CubicVelocity", "cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM", "Graph", "Kuramoto", "critical_coupling", "order_parameter", "sync_loss", "two_phase_loss",
     "adjoint_gradient_method", "AGMResult",
     "fit_linear_response", "controlled_rollout", "ControlledRun", "reached_means", "j2_loss",
     "FiniteHorizonCost",

@@ -7,10 +7,11 @@ from .predator_prey import ABMState, PredatorPreyABM
 from .continuous import ClosedLoop, ControlledVectorField, Solution, solve
 from .block_move import BlockMove, constant_control_trajectory
 from .lotka_volterra import GeneralizedLotkaVolterra
+from .cubic import CubicVelocity
 from .kuramoto import Graph, Kuramoto, critical_coupling, order_parameter, sync_loss, two_phase_loss
 
 __all__ = ["DiscreteTimeSystem", "rollout", "BevertonHolt", "harvest_benefit",
            "DiscreteDemand", "SingleSourcing", "DualSourcing", "average_cost_per_period",
            "PredatorPreyABM", "ABMState", "ControlledVectorField", "ClosedLoop", "Solution", "solve",
            "BlockMove", "constant_control_trajectory", "GeneralizedLotkaVolterra",
-           "Graph", "Kuramoto", "critical_coupling", "order_parameter", "sync_loss", "two_phase_loss"]
+           "CubicVelocity", "Graph", "Kuramoto", "critical_coupling", "order_parameter", "sync_loss", "two_phase_loss"]
