@@ -1,0 +1,150 @@
+"""Split conformal prediction for controlled trajectories (paper §5, Eq. (cp_quantile)).
+
+The predictor is the mean of ``M`` trajectories; the scores are ``|mean - calibration trajectory|`` for each
+time step and state, and each (step, state) gets its own quantile (per-step bands: they promise coverage at
+each step, not for whole trajectories). The quantile is the ``ceil((n + 1)(1 - alpha))``-th smallest of the
+``n`` scores, i.e. the ``(1 - alpha)`` quantile of the scores with a point mass ``1/(n + 1)`` each and one at
+``+inf``.
+
+Two implementations that must agree: :func:`puncc_intervals` goes through PUNCC's calibrator (one
+quantile per output: PUNCC's multi-output default would pool every step into one), and
+:func:`conformal_intervals` is one vectorised sort, the library's fast path. The weighted variant for a
+single time series (Barber et al. 2023) is :func:`weighted_conformal_quantile`, with the paper's
+geometric weights from :func:`geometric_weights`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from numbers import Real
+
+import numpy as np
+
+__all__ = ["conformal_rank", "conformal_quantile", "conformal_intervals", "puncc_intervals",
+           "geometric_weights", "barber_normalise", "weighted_conformal_quantile", "coverage"]
+
+
+def _check_alpha(alpha) -> float:
+    if isinstance(alpha, bool) or not isinstance(alpha, Real) or not 0 < alpha < 1:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    return float(alpha)
+
+
+def conformal_rank(n: int, alpha: float) -> int:
+    """``ceil((n + 1)(1 - alpha))``: the rank (1-based) of the score that bounds the interval. A rank
+    above ``n`` means the level needs the point at infinity: too few calibration samples."""
+    alpha = _check_alpha(alpha)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    # round first: (n + 1)(1 - alpha) is often an integer up to rounding (e.g. 19 * 0.95)
+    return math.ceil(round((n + 1) * (1 - alpha), 9))
+
+
+def conformal_quantile(scores, alpha: float, axis: int = 0) -> np.ndarray:
+    """The split-conformal quantile of ``scores`` along ``axis`` (one per remaining index). Returns
+    ``inf`` with a warning when ``n`` is too small for the level (``alpha < 1 / (n + 1)``)."""
+    scores = np.asarray(scores, dtype=np.float64)
+    if scores.ndim == 0 or scores.shape[axis] == 0:
+        raise ValueError(f"scores must hold at least one calibration sample along axis {axis}, got shape {scores.shape}")
+    if np.isnan(scores).any():
+        raise ValueError("scores contains NaN")
+    n = scores.shape[axis]
+    k = conformal_rank(n, alpha)
+    if k > n:
+        warnings.warn(f"{n} calibration samples cannot give a {1 - alpha:.3g} interval (needs n >= "
+                      f"{math.ceil(1 / alpha - 1)}): the interval is infinite", RuntimeWarning, stacklevel=2)
+        shape = list(scores.shape)
+        del shape[axis]
+        return np.full(shape, np.inf)
+    return np.take(np.partition(scores, k - 1, axis=axis), k - 1, axis=axis)
+
+
+def _check_pair(prediction, calibration):
+    prediction = np.asarray(prediction, dtype=np.float64)
+    calibration = np.asarray(calibration, dtype=np.float64)
+    if calibration.shape[1:] != prediction.shape:
+        raise ValueError(f"calibration must have shape (samples, *{prediction.shape}), got {calibration.shape}")
+    return prediction, calibration
+
+
+def conformal_intervals(prediction, calibration, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-entry intervals ``prediction -+ q`` from calibration samples ``(n, *prediction.shape)``,
+    with absolute-residual scores and :func:`conformal_quantile` along the samples."""
+    prediction, calibration = _check_pair(prediction, calibration)
+    q = conformal_quantile(np.abs(calibration - prediction), alpha, axis=0)
+    return prediction - q, prediction + q
+
+
+def puncc_intervals(prediction, calibration, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+    """The same intervals through PUNCC's ``BaseCalibrator`` (absolute-difference scores, constant
+    intervals), with one quantile per output: ``correction`` gives every output the level ``alpha``
+    (PUNCC's default is a Bonferroni split over the outputs, and its multi-output ``SplitCP`` pools them)."""
+    from deel.puncc.api.calibration import BaseCalibrator
+    from deel.puncc.api.nonconformity_scores import absolute_difference
+    from deel.puncc.api.prediction_sets import constant_interval
+
+    alpha = _check_alpha(alpha)
+    prediction, calibration = _check_pair(prediction, calibration)
+    n, shape = calibration.shape[0], prediction.shape
+    flat = prediction.reshape(1, -1)
+    calibrator = BaseCalibrator(nonconf_score_func=absolute_difference, pred_set_func=constant_interval)
+    calibrator.fit(y_true=calibration.reshape(n, -1), y_pred=np.repeat(flat, n, axis=0))
+    per_output = lambda a: np.full(flat.shape[1], a)  # noqa: E731
+    lower, upper = calibrator.calibrate(y_pred=flat, alpha=alpha, correction=per_output)
+    return np.asarray(lower).reshape(shape), np.asarray(upper).reshape(shape)
+
+
+def geometric_weights(n: int, rho: float) -> np.ndarray:
+    """``w_k = rho^(n - 1 - k)`` for ``k = 0 .. n - 1``: the paper's ``rho^(N_T - k)``, the newest
+    observation weighted 1."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    if isinstance(rho, bool) or not isinstance(rho, Real) or not 0 < rho < 1:
+        raise ValueError(f"rho must be in (0, 1), got {rho!r}")
+    return float(rho) ** np.arange(n - 1, -1, -1, dtype=np.float64)
+
+
+def barber_normalise(weights) -> np.ndarray:
+    """``(w_1 / W, ..., w_n / W, 1 / W)`` with ``W = sum(w) + 1``: the calibration points' weights and,
+    last, the test point's (Barber et al. 2023; the paper's normalisation). Sums to one."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim != 1 or len(w) == 0 or not np.isfinite(w).all() or (w < 0).any():
+        raise ValueError("weights must be a non-empty vector of finite values >= 0")
+    W = w.sum() + 1
+    return np.append(w / W, 1 / W)
+
+
+def weighted_conformal_quantile(scores, weights, alpha: float, *, use_puncc: bool = True) -> float:
+    """The ``(1 - alpha)`` quantile of ``sum_j w~_j delta_{s_j} + w~_{n+1} delta_{+inf}`` with the
+    normalised weights of :func:`barber_normalise`: the smallest score whose cumulative weight reaches
+    ``1 - alpha`` (``inf``, with a warning, when only the point at infinity does). ``use_puncc``: through
+    ``deel.puncc.api.utils.quantile``; otherwise a direct sort and cumulative sum."""
+    alpha = _check_alpha(alpha)
+    scores = np.asarray(scores, dtype=np.float64)
+    if scores.ndim != 1 or len(scores) == 0 or np.isnan(scores).any():
+        raise ValueError("scores must be a non-empty vector without NaN")
+    w = barber_normalise(weights)
+    if len(w) != len(scores) + 1:
+        raise ValueError(f"weights must have one entry per score ({len(scores)}), got {len(w) - 1}")
+    augmented = np.append(scores, np.inf)
+    if use_puncc:
+        from deel.puncc.api.utils import quantile
+
+        q = float(quantile(augmented, 1 - alpha, w=w))
+    else:
+        order = np.argsort(augmented, kind="stable")
+        reached = np.cumsum(w[order]) >= 1 - alpha
+        q = float(augmented[order][np.argmax(reached)])
+    if math.isinf(q):
+        warnings.warn("the weights leave less than 1 - alpha on the calibration scores: the interval is infinite",
+                      RuntimeWarning, stacklevel=2)
+    return q
+
+
+def coverage(samples, lower, upper) -> tuple[np.ndarray, float]:
+    """Per-entry coverage (share of ``samples`` ``(n, *shape)`` inside ``[lower, upper]``) and the share of
+    samples inside at every entry at once (the simultaneous coverage of whole trajectories)."""
+    samples = np.asarray(samples, dtype=np.float64)
+    inside = (samples >= lower) & (samples <= upper)
+    return inside.mean(0), float(inside.reshape(len(samples), -1).all(1).mean())
