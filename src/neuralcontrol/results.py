@@ -109,11 +109,20 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "kuramoto.fig12_free_order": PaperValue("Fig. 12 (a): r(T) without control (u = 1), n = 1024", None, "§3.3, Fig. 12 (a, d)"),
     "kuramoto.fig12_two_phase_ratio": PaperValue("Fig. 12 (b): J9 without control / J9 of the NODEC trained on J9", None, "§3.3, Fig. 12 (b, e)"),
     # §4 MPC
-    "mpc.J10_optimal": PaperValue("J10 of the analytic optimum", 1.55, "§4", 0.005, _rounding(2)),
-    "mpc.J10_nodec": PaperValue("J10 of NODEC", 1.56, "§4", 0.005, _rounding(2)),
-    "mpc.J10_mpc": PaperValue("J10 of MPC", 1.73, "§4", None, "MPC's settings are not in the paper"),
+    "mpc.J10_optimal": PaperValue("J10 of the analytic optimum (adaptive quadrature)", 1.55, "§4", 1e-9, "exact"),
+    "mpc.J10_nodec": PaperValue("J10 of NODEC (two stages on the target state)", 1.56, "§4", 0.031, "issue 7: within 2 % of the optimum 1.55"),
+    "mpc.x1_nodec": PaperValue("NODEC: x1(T)", 0.39, "§4", 0.005, _rounding(2)),
+    "mpc.x2_nodec": PaperValue("NODEC: x2(T)", 0.25, "§4", 0.005, _rounding(2)),
+    "mpc.J10_nodec_trajectory": PaperValue("J10 of NODEC trained on the analytic trajectory", None, "§4 (the other reading of the paper)"),
+    "mpc.J10_mpc": PaperValue("J10 of MPC (Adam, N_p = 10, dt = 0.05)", 1.73, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
+    "mpc.x1_mpc": PaperValue("MPC: x1(T)", 0.38, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
+    "mpc.x2_mpc": PaperValue("MPC: x2(T)", 0.29, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
+    "mpc.J10_mpc_slsqp": PaperValue("J10 of MPC with each horizon solved by SLSQP (N_p = 10)", None, "§4 (not in the paper)"),
     # §5 conformal prediction
-    "conformal.coverage": PaperValue("per-step coverage of the 90% intervals", 0.9, "§5", None, "binomial: set by the section"),
+    "conformal.coverage": PaperValue("coverage of the 90% intervals, all steps and states, 20 calibration sets", 0.9, "§5", 0.03, "4 standard deviations of a Beta(91, 10) coverage averaged over 20 sets, plus the 1/101 excess"),
+    "conformal.min_step_coverage": PaperValue("lowest per-step coverage (averaged over the 20 sets)", None, "§5"),
+    "conformal.simultaneous_coverage": PaperValue("share of test paths inside the bands at every step", None, "§5 (per-step bands do not promise this)"),
+    "conformal.weighted_coverage": PaperValue("weighted CP on one path: share of steps inside their one-step-ahead interval", None, "§5"),
 }
 
 
