@@ -219,3 +219,19 @@ def test_kuramoto_and_agm_run_on_the_given_device(device):
     assert c.device.type == device
     result = adjoint_gradient_method(system, theta0, 0.5, lr=0.05, iterations=1, intervals=4, steps_per_interval=2)
     assert result.u.device.type == device and math.isfinite(result.loss)
+
+
+def test_per_node_control_and_batched_initial_conditions():
+    g = small_graph()
+    omega = torch.randn(g.n, generator=torch.Generator().manual_seed(7), dtype=torch.float64)
+    theta = torch.randn(4, g.n, generator=torch.Generator().manual_seed(8), dtype=torch.float64)
+    global_ = Kuramoto(g, omega, 2.0)
+    node = Kuramoto(g, omega, 2.0, control="node")
+    assert node.n_controls == g.n and global_.n_controls == 1
+    ones = torch.ones(4, g.n, dtype=torch.float64)
+    # u_i = 1 everywhere is the global control u = 1, row by row of the batch.
+    assert torch.allclose(node.f(None, theta, ones), global_.f(None, theta, torch.ones(4, 1, dtype=torch.float64)))
+    # A node whose control is 0 is uncoupled: it turns at its own frequency.
+    u = ones.clone()
+    u[:, 0] = 0
+    assert torch.allclose(node.f(None, theta, u)[:, 0], omega[0].expand(4))
