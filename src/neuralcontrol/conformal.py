@@ -21,6 +21,8 @@ from numbers import Real
 
 import numpy as np
 
+from ._checks import check_positive_int
+
 __all__ = ["conformal_rank", "conformal_quantile", "conformal_intervals", "puncc_intervals",
            "geometric_weights", "barber_normalise", "weighted_conformal_quantile", "coverage"]
 
@@ -35,8 +37,7 @@ def conformal_rank(n: int, alpha: float) -> int:
     """``ceil((n + 1)(1 - alpha))``: the rank (1-based) of the score that bounds the interval. A rank
     above ``n`` means the level needs the point at infinity: too few calibration samples."""
     alpha = _check_alpha(alpha)
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    check_positive_int(n, "n")
     # round first: (n + 1)(1 - alpha) is often an integer up to rounding (e.g. 19 * 0.95)
     return math.ceil(round((n + 1) * (1 - alpha), 9))
 
@@ -98,8 +99,7 @@ def puncc_intervals(prediction, calibration, alpha: float) -> tuple[np.ndarray, 
 def geometric_weights(n: int, rho: float) -> np.ndarray:
     """``w_k = rho^(n - 1 - k)`` for ``k = 0 .. n - 1``: the paper's ``rho^(N_T - k)``, the newest
     observation weighted 1."""
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"n must be a positive integer, got {n!r}")
+    n = check_positive_int(n, "n")
     if isinstance(rho, bool) or not isinstance(rho, Real) or not 0 < rho < 1:
         raise ValueError(f"rho must be in (0, 1), got {rho!r}")
     return float(rho) ** np.arange(n - 1, -1, -1, dtype=np.float64)

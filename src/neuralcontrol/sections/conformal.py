@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from ..conformal import conformal_intervals, coverage
+from ..conformal import conformal_intervals, conformal_rank, coverage
 from ..plotting import COLORS
 
 __all__ = ["noisy_trajectories", "repeated_coverage", "plot_figure14", "binomial_band"]
@@ -53,7 +53,7 @@ def binomial_band(n_calibration: int, alpha: float, n_test: int, repeats: int, z
     a coverage estimate averaged over ``repeats`` calibration sets of ``n`` with ``n_test`` test points
     each: given its calibration set an interval covers with probability ``Beta(k, n + 1 - k)``, and the
     test points add binomial noise."""
-    k = math.ceil(round((n_calibration + 1) * (1 - alpha), 9))
+    k = conformal_rank(n_calibration, alpha)
     mean = k / (n_calibration + 1)
     beta_var = k * (n_calibration + 1 - k) / ((n_calibration + 1) ** 2 * (n_calibration + 2))
     sd = math.sqrt((beta_var + mean * (1 - mean) / n_test) / repeats)
