@@ -41,8 +41,12 @@ sphinx:
     - sphinx.ext.napoleon
     - sphinx.ext.intersphinx
     - scorecard
+    - offline_mathjax
+    - figure_downloads
   local_extensions:
     scorecard: book/_ext
+    offline_mathjax: book/_ext
+    figure_downloads: book/_ext
   config:
     bibtex_reference_style: author_year
     bibtex_default_style: unsrt
