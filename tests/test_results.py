@@ -1,13 +1,15 @@
 """The registry of paper values, the status rule, and the results files the notebooks commit."""
 
 import json
+import sys
+from collections import Counter
 from pathlib import Path
 
 import pytest
 import yaml
 
 import neuralcontrol as nc
-from neuralcontrol.results import PAPER_VALUES, RECORD_FIELDS, STATUSES
+from neuralcontrol.results import PAPER_VALUES, RECORD_FIELDS, STATUSES, result_anchor, scorecard_table
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
@@ -78,14 +80,74 @@ def test_committed_results_are_well_formed():
             nc.validate_record(rec)  # the status follows from paper, value and tolerance
 
 
-def toc_notebooks():
+def toc_notebooks(sections_only: bool = False):
+    """The notebooks of the table of contents; with ``sections_only``, those of the paper's sections (§)."""
     toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
-    files = [c["file"] for part in toc["parts"] for c in part["chapters"]]
+    files = [c["file"] for part in toc["parts"] if not sections_only or "§" in part["caption"]
+             for c in part["chapters"]]
     return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").exists()]
 
 
-def test_every_notebook_has_a_results_file():
-    notebooks = toc_notebooks()
+def test_every_section_notebook_has_a_results_file():
+    notebooks = toc_notebooks(sections_only=True)
     assert notebooks, "the table of contents lists no notebook"
     for nb in notebooks:
         assert (RESULTS / f"{nb.stem}.json").exists(), f"{nb.name} writes no results/{nb.stem}.json"
+
+
+def recorded_keys(notebook: Path) -> list[str]:
+    """The keys a notebook's code cells pass to ``record("...")``, in order (the scorecard extension finds the
+    recording cell by the same pattern)."""
+    sys.path.insert(0, str(ROOT / "book" / "_ext"))
+    try:
+        from scorecard import RECORD_CALL
+    finally:
+        sys.path.pop(0)
+    cells = json.loads(notebook.read_text())["cells"]
+    source = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
+    return RECORD_CALL.findall(source)
+
+
+def test_results_files_match_what_their_notebooks_record():
+    # A stale results file (a key the notebook no longer records, or one it records but the file lacks) would
+    # put a row on the scorecard that no cell computed, or hide one that a cell did.
+    for nb in toc_notebooks():
+        path = RESULTS / f"{nb.stem}.json"
+        keys = recorded_keys(nb)
+        if not path.exists():
+            assert not keys, f"{nb.name} records {keys} but results/{nb.stem}.json is missing"
+            continue
+        assert [r["key"] for r in json.loads(path.read_text())] == keys, nb.name
+
+
+def test_the_scorecard_shows_every_record_with_its_status_and_cell():
+    records = nc.load_results(RESULTS)
+    lines, counts = scorecard_table(records)
+    rows = [line for line in lines if line.startswith("| ") and "result-" in line]
+    assert len(rows) == len(records)
+    for rec, row in zip(records, rows):
+        cells = [c.strip() for c in row.strip("|").split(" | ")]
+        assert cells[0] == rec["quantity"].replace("|", "\\|")
+        assert cells[5].split(":")[0] == rec["status"], (rec["key"], cells[5])
+        assert f"<{result_anchor(rec['key'])}>" in cells[6] and rec["notebook"] in cells[6]
+    tally = Counter(r["status"] for r in records)
+    assert counts == {s: tally.get(s, 0) for s in STATUSES}
+    with_paper = tally["reproduced"] + tally["differs"]
+    assert lines[0].startswith(f"**{tally['reproduced']} of {with_paper} reproduced.**")
+
+
+def test_every_difference_on_the_scorecard_gives_its_reason():
+    for rec in nc.load_results(RESULTS):
+        if rec["status"] == "differs":
+            assert PAPER_VALUES[rec["key"]].why_differs or rec["note"], f"{rec['key']} differs without a reason"
+
+
+def test_the_scorecard_refuses_a_status_it_does_not_know():
+    rec = {"key": "inventory.dual_dp", "quantity": "q", "paper": 23.07, "value": 23.07, "tolerance": 0.005,
+           "status": "close enough", "where": "§2.3.2", "notebook": "inventory"}
+    with pytest.raises(ValueError, match="status must be one of"):
+        scorecard_table([rec])
+
+
+def test_the_scorecard_page_uses_the_directive():
+    assert "```{scorecard}" in (ROOT / "book" / "scorecard.md").read_text()

@@ -29,6 +29,8 @@ __all__ = [
     "validate_record",
     "load_results",
     "project_root",
+    "result_anchor",
+    "scorecard_table",
 ]
 
 STATUSES = ("reproduced", "differs", "no paper value")
@@ -44,6 +46,7 @@ class PaperValue:
     where: str
     tolerance: Optional[float] = None
     tolerance_reason: str = ""
+    why_differs: str = ""  # shown on the scorecard when the status is "differs"
 
 
 def _rounding(decimals: int) -> str:
@@ -61,22 +64,22 @@ PAPER_VALUES: dict[str, PaperValue] = {
     # §2.2 predator–prey ABM
     "predator_prey.free_predators": PaperValue("free run: mean predators over the last 100 of 1000 steps", 1896, "§2.2", 0.05 * 1896, "5% goal of the issue (ABM movement rule is unspecified)"),
     "predator_prey.free_prey": PaperValue("free run: mean prey over the last 100 of 1000 steps", 4159, "§2.2", 0.05 * 4159, "5% goal of the issue (ABM movement rule is unspecified)"),
-    "predator_prey.J2_best": PaperValue("lowest training loss J2 (printed as J1 in the paper)", 74.09, "§2.2", None, "stochastic loss: set by the section"),
-    "predator_prey.w1": PaperValue("learned w1 (prey removal)", 0.0083, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit"),
+    "predator_prey.J2_best": PaperValue("lowest training loss J2 (printed as J1 in the paper)", 74.09, "§2.2", None, "stochastic loss: set by the section", why_differs="a stochastic loss: the paper's is one realisation, this book's averages 8"),
+    "predator_prey.w1": PaperValue("learned w1 (prey removal)", 0.0083, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the movement rule is unstated, and the best w depends on the free steady state, which has 4 % fewer prey here (errata)"),
     "predator_prey.w2": PaperValue("learned w2 (predator removal)", 0.0047, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit"),
-    "predator_prey.controlled_prey": PaperValue("controlled: mean prey", 4573, "§2.2", None, "set by the section"),
-    "predator_prey.controlled_predators": PaperValue("controlled: mean predators", 956, "§2.2", None, "set by the section"),
-    "predator_prey.test_prey": PaperValue("50 unseen instances: mean prey", 4587, "§2.2", 71, "one standard deviation over instances (paper: ±71)"),
+    "predator_prey.controlled_prey": PaperValue("controlled: mean prey", 4573, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)"),
+    "predator_prey.controlled_predators": PaperValue("controlled: mean predators", 956, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)"),
+    "predator_prey.test_prey": PaperValue("50 unseen instances: mean prey", 4587, "§2.2", 71, "one standard deviation over instances (paper: ±71)", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)"),
     "predator_prey.test_predators": PaperValue("50 unseen instances: mean predators", 950, "§2.2", 40, "one standard deviation over instances (paper: ±40)"),
     "predator_prey.test_prey_ratio": PaperValue("50 unseen instances: mean prey / free steady state", 4587 / 4159, "§2.2 (4587 / 4159)", 0.022, "the issue's 2% of the 1.1 target"),
     "predator_prey.test_predators_ratio": PaperValue("50 unseen instances: mean predators / free steady state", 950 / 1896, "§2.2 (950 / 1896)", 0.01, "the issue's 2% of the 0.5 target"),
     "predator_prey.grid_w1": PaperValue("grid-search optimum w1", 0.0083, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit"),
-    "predator_prey.grid_w2": PaperValue("grid-search optimum w2", 0.0045, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit"),
+    "predator_prey.grid_w2": PaperValue("grid-search optimum w2", 0.0045, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the grid's arg-min is noisy with 2 realisations per point, on a model with another free steady state"),
     # §2.3 inventory
     "inventory.single_optimal_cost": PaperValue("single sourcing: optimal base-stock cost per period", 10, "§2.3.1", 1e-9, "exact value from the pmf"),
     "inventory.single_order_up_to": PaperValue("single sourcing: optimal order-up-to level z*", 4, "§2.3.1", 0, "an integer"),
     "inventory.single_nnc_cost": PaperValue("single sourcing: NNC cost per period (simulated)", 10, "§2.3.1, Fig. 5", 0.1, "1% of the optimum (the paper: the NNC approaches 10)"),
-    "inventory.dual_cdi_archive_params": PaperValue("dual sourcing: exact cost of the archive's CDI (4, 10, 2)", 23.26, "§2.3.2", 0.05, "the paper's CDI value for these parameters"),
+    "inventory.dual_cdi_archive_params": PaperValue("dual sourcing: exact cost of the archive's CDI (4, 10, 2)", 23.26, "§2.3.2", 0.05, "the paper's CDI value for these parameters", why_differs="the archive scored (4, 10, 2) on one noisy path; this is its exact long-run cost (the best CDI reproduces 23.26)"),
     "inventory.dual_nnc_simulated": PaperValue("dual sourcing: NNC cost per period, 500 paths x 1000 periods", 23.13, "§2.3.2", 0.05, "Monte Carlo estimate in the paper; 2 decimals"),
     "inventory.dual_dp": PaperValue("dual sourcing: optimal cost per period (DP)", 23.07, "§2.3.2", 0.005, _rounding(2)),
     "inventory.dual_cdi": PaperValue("dual sourcing: best CDI, exact long-run cost per period", 23.26, "§2.3.2", 0.05, "the issue's target; the paper's is a Monte Carlo estimate"),
@@ -87,8 +90,8 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "block_move.J4_nodec": PaperValue("J4 of the 8 x 6 ELU NODEC (best of 100 epochs)", None, "§3.1, Fig. 9 (a)"),
     "block_move.max_u_error": PaperValue("max |u - u*| of the NODEC on the grid", None, "§3.1, Fig. 9 (a)"),
     "block_move.J4_deep": PaperValue("largest best J4 over the runs with >= 8 hidden layers", None, "§3.1, Fig. 9 (b) (paper: below 1e-7)"),
-    "block_move.deep_below_bound": PaperValue("share of runs with >= 8 hidden layers whose best J4 < 1e-7", 1.0, "§3.1, Fig. 9 (b)", 0.0, "the paper: 'consistently' below 1e-7"),
-    "block_move.mu_best": PaperValue("mu with the smallest terminal error in J5", 2e-3, "§3.1", 1e-3, "the sweep picks 2e-3 or its lower neighbour 1e-3"),
+    "block_move.deep_below_bound": PaperValue("share of runs with >= 8 hidden layers whose best J4 < 1e-7", 1.0, "§3.1, Fig. 9 (b)", 0.0, "the paper: 'consistently' below 1e-7", why_differs="100 epochs at Adam 5e-3 are too few for some of the shallower deep networks to reach 1e-7"),
+    "block_move.mu_best": PaperValue("mu with the smallest terminal error in J5", 2e-3, "§3.1", 1e-3, "the sweep picks 2e-3 or its lower neighbour 1e-3", why_differs="here the terminal error falls steadily as mu decreases: no interior minimum"),
     # §3.2 microbiome
     "microbiome.best_loss": PaperValue("lowest training loss J6 of the antibiotic NODEC", 0.061, "§3.2", 0.003, "5%: the initialisation and the loss's quadrature are not the paper's"),
     "microbiome.constant_loss": PaperValue("J6 of a constant unit dose on days 100-110", None, "§3.2 (paper: over ten times the NODEC's)"),
@@ -97,10 +100,10 @@ PAPER_VALUES: dict[str, PaperValue] = {
     # §3.3 Kuramoto
     "kuramoto.energy_ratio": PaperValue("E_NODEC / E_AGM, n = 2500 (16 x 16 ELU NODEC, both fixed-step RK4)", 1.0045, "§3.3", 0.02, "the issue's 2%: each method stops one gradient step from its own initial control"),
     "kuramoto.order_ratio": PaperValue("r_NODEC(T) / r_AGM(T), n = 2500", 0.9999, "§3.3", 0.001, "the issue's 1e-3"),
-    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as kuramoto.energy_ratio"),
-    "kuramoto.time_agm": PaperValue("AGM wall time (s), reference set-up (dopri5 unaware of the control's jumps)", 74, "§3.3", None, "machine-dependent"),
-    "kuramoto.time_nodec": PaperValue("NODEC wall time (s), adaptive dopri5", 1.03, "§3.3", None, "machine-dependent"),
-    "kuramoto.time_ratio_reference": PaperValue("wall time AGM (reference set-up) / NODEC (dopri5)", 74 / 1.03, "§3.3 (74 s / 1.03 s)", None, "machine- and set-up-dependent: the section's question"),
+    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as kuramoto.energy_ratio", why_differs="the reference code's 2-neuron network gives a nearly constant control after one step (errata)"),
+    "kuramoto.time_agm": PaperValue("AGM wall time (s), reference set-up (dopri5 unaware of the control's jumps)", 74, "§3.3", None, "machine-dependent", why_differs='wall time on another machine'),
+    "kuramoto.time_nodec": PaperValue("NODEC wall time (s), adaptive dopri5", 1.03, "§3.3", None, "machine-dependent", why_differs='wall time on another machine'),
+    "kuramoto.time_ratio_reference": PaperValue("wall time AGM (reference set-up) / NODEC (dopri5)", 74 / 1.03, "§3.3 (74 s / 1.03 s)", None, "machine- and set-up-dependent: the section's question", why_differs='the ratio comes from the integrator set-up, not the method (errata)'),
     "kuramoto.time_ratio_matched": PaperValue("wall time AGM / NODEC, both fixed-step RK4 with the same steps", None, "§3.3 (not in the paper)"),
     "kuramoto.evaluations_ratio": PaperValue("forward evaluations per AGM run, reference set-up / fixed-step RK4", None, "§3.3 (not in the paper)"),
     "kuramoto.K_star_ratio": PaperValue("K* of the reference code / K* of the paper's formula, n = 2500", None, "§3.3 (errata)"),
@@ -114,9 +117,9 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "mpc.x1_nodec": PaperValue("NODEC: x1(T)", 0.39, "§4", 0.005, _rounding(2)),
     "mpc.x2_nodec": PaperValue("NODEC: x2(T)", 0.25, "§4", 0.005, _rounding(2)),
     "mpc.J10_nodec_trajectory": PaperValue("J10 of NODEC trained on the analytic trajectory", None, "§4 (the other reading of the paper)"),
-    "mpc.J10_mpc": PaperValue("J10 of MPC (Adam, N_p = 10, dt = 0.05)", 1.73, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
-    "mpc.x1_mpc": PaperValue("MPC: x1(T)", 0.38, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
-    "mpc.x2_mpc": PaperValue("MPC: x2(T)", 0.29, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper"),
+    "mpc.J10_mpc": PaperValue("J10 of MPC (Adam, N_p = 10, dt = 0.05)", 1.73, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper", why_differs="MPC's dt, N_p and solver steps are unstated (errata)"),
+    "mpc.x1_mpc": PaperValue("MPC: x1(T)", 0.38, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper", why_differs="MPC's dt, N_p and solver steps are unstated (errata)"),
+    "mpc.x2_mpc": PaperValue("MPC: x2(T)", 0.29, "§4", None, "MPC's N_p, dt and Adam steps are not in the paper", why_differs="MPC's dt, N_p and solver steps are unstated (errata)"),
     "mpc.J10_mpc_slsqp": PaperValue("J10 of MPC with each horizon solved by SLSQP (N_p = 10)", None, "§4 (not in the paper)"),
     # §5 conformal prediction
     "conformal.coverage": PaperValue("coverage of the 90% intervals, all steps and states, 20 calibration sets", 0.9, "§5", 0.03, "4 standard deviations of a Beta(91, 10) coverage averaged over 20 sets, plus the 1/101 excess"),
@@ -239,3 +242,54 @@ def load_results(directory: str | os.PathLike) -> list[dict]:
             validate_record(rec)
             records.append(rec)
     return records
+
+
+def result_anchor(key: str) -> str:
+    """The label of the notebook cell that records ``key`` (e.g. ``result-mpc-j10-nodec``); the book's scorecard
+    extension puts it on that cell, so each scorecard row links to the computation."""
+    return "result-" + "".join(c if c.isalnum() else "-" for c in key.lower())
+
+
+def _fmt(value) -> str:
+    return "—" if value is None else f"{value:.6g}"
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|")  # a bare | would end the Markdown table cell
+
+
+def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
+    """The scorecard as MyST Markdown lines (a count line, then one table row per record) and the counts.
+
+    Each row gives the quantity, where the paper reports it, the paper's value, this book's, the tolerance and its
+    reason, the status (for ``differs``, with the reason from :data:`PAPER_VALUES` or the record's note) and a
+    link to the cell that computed it. Raises ``ValueError`` for a malformed record or an unknown status.
+    """
+    counts = {status: 0 for status in STATUSES}
+    rows = []
+    for r in records:
+        validate_record(r)
+        counts[r["status"]] += 1
+        reason = f" ({r['tolerance_reason']})" if r.get("tolerance_reason") else ""
+        status = r["status"]
+        if status == "differs":
+            ref = PAPER_VALUES.get(r["key"])
+            why = (ref.why_differs if ref is not None else "") or r.get("note", "")
+            if why:
+                status += f": {why}"
+        rows.append(
+            f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {_fmt(r['value'])} | "
+            f"{_fmt(r['tolerance'])}{_cell(reason)} | {_cell(status)} | "
+            f"{{ref}}`{r['notebook']} <{result_anchor(r['key'])}>` |"
+        )
+    with_paper = counts["reproduced"] + counts["differs"]
+    lines = [
+        f"**{counts['reproduced']} of {with_paper} reproduced.** Of the {with_paper} numbers the paper reports that this "
+        f"book recomputes, {counts['reproduced']} are reproduced within their tolerance and {counts['differs']} differ; "
+        f"{counts['no paper value']} further results have no paper value to compare with.",
+        "",
+        "| quantity | in the paper | paper | this book | tolerance | status | computed in |",
+        "| --- | --- | ---: | ---: | --- | --- | --- |",
+        *rows,
+    ]
+    return lines, counts
