@@ -45,8 +45,14 @@ def use_book_style() -> None:
     mpl.rcParams.update(BOOK_STYLE)
 
 
-def save_figure(fig: plt.Figure, label: str, directory: str | os.PathLike = "figures") -> dict[str, Path]:
+FIGURES_ENV = "NEURALCONTROL_FIGURES"  # set by ``python -m neuralcontrol reproduce`` to redirect the figures
+
+
+def save_figure(fig: plt.Figure, label: str, directory: str | os.PathLike | None = None) -> dict[str, Path]:
     """Write ``<directory>/<label>.png`` and ``.pdf``; ``label`` is the figure's stable name.
+
+    ``directory`` defaults to ``$NEURALCONTROL_FIGURES`` if set, else ``figures`` (a notebook runs in ``book/``,
+    so its figures land in ``book/figures/``, where the book's build finds them).
 
     The label is the one used as the figure's ``{numref}`` target, so it must be lowercase letters,
     digits and hyphens (e.g. ``fig-beverton-holt``). The PDF carries no creation date, so saving the
@@ -54,7 +60,7 @@ def save_figure(fig: plt.Figure, label: str, directory: str | os.PathLike = "fig
     """
     if not isinstance(label, str) or not _LABEL.match(label):
         raise ValueError(f"label must be lowercase letters, digits and hyphens, got {label!r}")
-    directory = Path(directory)
+    directory = Path(directory if directory is not None else os.environ.get(FIGURES_ENV, "figures"))
     directory.mkdir(parents=True, exist_ok=True)
     paths = {"png": directory / f"{label}.png", "pdf": directory / f"{label}.pdf"}
     fig.savefig(paths["png"], metadata={"Software": None})

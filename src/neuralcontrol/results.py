@@ -34,6 +34,7 @@ __all__ = [
 ]
 
 STATUSES = ("reproduced", "differs", "no paper value")
+RESULTS_ENV = "NEURALCONTROL_RESULTS"
 RECORD_FIELDS = ("key", "quantity", "paper", "value", "tolerance", "status", "where")
 
 
@@ -171,8 +172,9 @@ def validate_record(record: dict) -> None:
 class Results:
     """Collects a notebook's results and writes them to ``<directory>/<notebook>.json``.
 
-    ``directory`` defaults to ``results/`` under :func:`neuralcontrol.project_root`, so a notebook in ``book/``
-    writes ``results/<notebook>.json`` at the top of the repository.
+    ``directory`` defaults to ``$NEURALCONTROL_RESULTS`` if set (``python -m neuralcontrol reproduce`` sets it),
+    else ``results/`` under :func:`neuralcontrol.project_root`, so a notebook in ``book/`` writes
+    ``results/<notebook>.json`` at the top of the repository.
 
     Example::
 
@@ -185,7 +187,9 @@ class Results:
         if not notebook or "/" in notebook or notebook.endswith(".json"):
             raise ValueError(f"notebook must be a bare notebook name like 'beverton_holt', got {notebook!r}")
         self.notebook = notebook
-        directory = project_root() / "results" if directory is None else Path(directory)
+        if directory is None:
+            directory = os.environ.get(RESULTS_ENV) or project_root() / "results"
+        directory = Path(directory)
         self.path = directory / f"{notebook}.json"
         self.records: list[dict] = []
 

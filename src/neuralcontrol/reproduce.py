@@ -1,0 +1,159 @@
+"""``python -m neuralcontrol reproduce SECTION``: run one section's computation outside Jupyter.
+
+The computation of a section is its notebook's code, so this runs exactly that code, cell by cell, in one Python
+namespace (no kernel), with a progress bar over the cells, from the notebook's folder (``book/``) as Jupyter
+would. Figures and results go to ``--out`` (default ``_build/reproduce/<section>/``: ``figures/``,
+``results/<section>.json``) through ``save_figure`` and ``Results``, so the committed ones are not touched; what
+the cells print, and the value of each cell's last expression, goes to ``<out>/output.txt``. Matplotlib draws
+off-screen. The Colab set-up cell is skipped. A cell that raises stops the run with its traceback and exit
+status 1.
+
+    python -m neuralcontrol reproduce 3.3          # or: reproduce kuramoto
+    python -m neuralcontrol reproduce --list
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import contextlib
+import io
+import json
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from .plotting import FIGURES_ENV
+from .results import RESULTS_ENV, project_root
+
+# The paper's sections and their notebooks, in the paper's order (tests/test_project.py checks it against _toc.yml).
+SECTIONS = {
+    "2.1": "beverton_holt",
+    "2.2": "predator_prey",
+    "2.3": "inventory",
+    "3.1": "block_move",
+    "3.2": "microbiome",
+    "3.3": "kuramoto",
+    "4": "mpc",
+    "5": "conformal",
+}
+SKIP_TAG = "colab-setup"
+
+
+def section_notebook(section: str, root: Path) -> Path:
+    """The notebook of ``section``: a paper section number (``"3.3"``, ``"§4"``) or a notebook name."""
+    if not isinstance(section, str) or not section.strip():
+        raise ValueError(f"section must be one of {sorted(SECTIONS)} or {sorted(SECTIONS.values())}, got {section!r}")
+    key = section.strip().lstrip("§")
+    name = SECTIONS.get(key, key)
+    if name not in SECTIONS.values():
+        raise ValueError(f"section must be one of {sorted(SECTIONS)} or {sorted(SECTIONS.values())}, got {section!r}")
+    path = root / "book" / f"{name}.ipynb"
+    if not path.is_file():
+        raise ValueError(f"section {section!r}: no notebook {path} (run from a clone of the repository)")
+    return path
+
+
+def code_cells(notebook: Path) -> list[str]:
+    """The sources of the notebook's code cells, the Colab set-up cell left out."""
+    cells = json.loads(notebook.read_text())["cells"]
+    return ["".join(c["source"]) for c in cells
+            if c["cell_type"] == "code" and SKIP_TAG not in c.get("metadata", {}).get("tags", [])]
+
+
+def run_cell(source: str, namespace: dict, filename: str) -> object:
+    """Execute ``source`` in ``namespace``; return the value of a last bare expression (``None`` otherwise)."""
+    tree = ast.parse(source, filename=filename)
+    last = tree.body.pop() if tree.body and isinstance(tree.body[-1], ast.Expr) else None
+    exec(compile(tree, filename, "exec"), namespace)
+    if last is not None:
+        return eval(compile(ast.Expression(last.value), filename, "eval"), namespace)
+    return None
+
+
+def reproduce(section: str, out: str | os.PathLike | None = None, *, progress: bool = True) -> Path:
+    """Run ``section``'s notebook code; return the output folder (figures/, results/, output.txt)."""
+    root = project_root()
+    notebook = section_notebook(section, root)
+    out = Path(out) if out is not None else root / "_build" / "reproduce" / notebook.stem
+    out = out.resolve()
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    (out / "results").mkdir(parents=True, exist_ok=True)
+    cells = code_cells(notebook)
+
+    import matplotlib
+
+    matplotlib.use("Agg")  # off-screen; plt.show() is then a no-op
+    import matplotlib.pyplot as plt
+    import pandas as pd
+    from tqdm import tqdm
+
+    pd.set_option("display.width", 200)  # tables in output.txt as wide as they are, not folded at 80 columns
+    pd.set_option("display.max_columns", None)
+
+    saved = {k: os.environ.get(k) for k in (FIGURES_ENV, RESULTS_ENV)}
+    os.environ[FIGURES_ENV] = str(out / "figures")
+    os.environ[RESULTS_ENV] = str(out / "results")
+    cwd = os.getcwd()
+    namespace: dict = {"__name__": "__main__"}
+    start = time.perf_counter()
+    try:
+        os.chdir(notebook.parent)
+        with open(out / "output.txt", "w") as log:
+            bar = tqdm(cells, desc=f"reproduce {notebook.stem}", unit="cell", disable=not progress)
+            for i, source in enumerate(bar, start=1):
+                buffer = io.StringIO()
+                try:
+                    with contextlib.redirect_stdout(buffer), _quiet_show():
+                        value = run_cell(source, namespace, f"<{notebook.stem} cell {i}>")
+                finally:
+                    log.write(f"--- cell {i}\n{buffer.getvalue()}")
+                    plt.close("all")
+                if value is not None:
+                    log.write(f"{value}\n")
+                log.flush()
+            log.write(f"--- done in {time.perf_counter() - start:.1f} s\n")
+    finally:
+        os.chdir(cwd)
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+    return out
+
+
+@contextlib.contextmanager
+def _quiet_show():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*non-interactive.*")  # plt.show() under Agg
+        yield
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m neuralcontrol", description="neuralcontrol's command line")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("reproduce", help="run one section's computation outside Jupyter")
+    run.add_argument("section", nargs="?", help="a paper section (2.1, 2.2, 2.3, 3.1, 3.2, 3.3, 4, 5) or notebook name")
+    run.add_argument("--out", help="output folder (default: _build/reproduce/<section>/)")
+    run.add_argument("--list", action="store_true", help="list the sections and exit")
+    args = parser.parse_args(argv)
+    if args.list or args.section is None:
+        for number, name in SECTIONS.items():
+            print(f"§{number:<4} {name}")
+        return 0 if args.list else 2
+    try:
+        out = reproduce(args.section, args.out)
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except Exception:  # a cell raised: show where, then fail
+        traceback.print_exc()
+        return 1
+    figures = sorted(p.name for p in (out / "figures").glob("*.png"))
+    print(f"wrote {out}: {len(figures)} figures ({', '.join(figures)}), results/, output.txt")
+    return 0
