@@ -1,4 +1,5 @@
-# The two commands of the README. Both create the virtual environment on first use.
+# The two commands of the README. Both create the virtual environment on first use, from requirements.txt
+# alone (it installs the package too, as Binder and Colab do).
 #   make book   install, execute every notebook (in place, timed), build the HTML book into _build/html
 #   make test   install, run the unit tests and the notebook gate (nbval)
 VENV   ?= .venv
@@ -6,7 +7,7 @@ PYTHON ?= python3
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test setup notebooks html html-strict clean benchmark-inventory benchmark-predator-prey benchmark-kuramoto
+.PHONY: book test setup notebooks html html-strict browser-test reproduce clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto
 
 setup: $(STAMP)
 
@@ -14,8 +15,7 @@ $(STAMP): requirements.txt pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	@echo "installing requirements.txt and the package into $(VENV) (log: $(VENV)/pip.log)"
 	@start=$$(date +%s); \
-	{ $(PY) -m pip install -r requirements.txt && $(PY) -m pip install --no-deps -e . ; } \
-		> $(VENV)/pip.log 2>&1 || { tail -50 $(VENV)/pip.log; exit 1; }; \
+	$(PY) -m pip install -r requirements.txt > $(VENV)/pip.log 2>&1 || { tail -50 $(VENV)/pip.log; exit 1; }; \
 	$(PY) -m pip check && echo "installed in $$(( $$(date +%s) - start )) s"
 	@touch $@
 
@@ -31,11 +31,29 @@ html-strict: setup
 
 book: notebooks html
 
+# The built book in a real browser (Debian's headless Chromium, installed when missing): fails on raw TeX, an
+# image that did not load, a broken internal link or anchor, a console error or any network request, and on a
+# notebook page without its launch and download links. Screenshots of two pages go to _build/screenshots/.
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+browser-test: setup
+	@command -v chromium >/dev/null || { echo "installing chromium (apt-get)"; \
+		$(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq chromium > /dev/null; }
+	$(PY) tools/check_site.py _build/html
+	$(PY) tools/browser_check.py --site _build/html --screenshots _build/screenshots
+
+# One section's computation outside Jupyter: make reproduce SECTION=3.3 (figures and results in _build/reproduce/)
+reproduce: setup
+	$(PY) -m neuralcontrol reproduce $(SECTION)
+
 test: setup
 	$(PY) -m pytest
 
 clean:
 	rm -rf _build
+
+# On demand, not in CI: every benchmark, then benchmarks/summary.json, which the book's performance page shows.
+bench: benchmark-predator-prey benchmark-inventory benchmark-kuramoto
+	$(PY) benchmarks/collect.py
 
 # On demand, not in CI: idinn against neuralcontrol on the paper's inventory instances
 # (idinn needs numpy >= 2, so it gets its own venv under benchmarks/).

@@ -1,5 +1,5 @@
 # Jupyter Book 1.x configuration. Build from the repository root: `jupyter-book build .`
-title: "neuralcontrol: a reproducible companion to *Control of dynamical systems with neural networks*"
+title: "neuralcontrol: a reproducible companion to “Control of dynamical systems with neural networks”"  # plain text: the sidebar does not render Markdown
 author: neuralcontrol contributors
 copyright: "2026"
 logo: ""
@@ -33,6 +33,15 @@ repository:
 html:
   use_repository_button: false
   use_issues_button: false
+  # every page keeps sphinx-book-theme's download menu: the page's source (.ipynb for a notebook) and a PDF
+
+# Launch buttons on every notebook page. Binder builds from requirements.txt (which installs the package
+# itself, "-e ."); on Colab the first, hidden cell of each notebook clones the repository and installs the
+# same file. Neither can be exercised offline: tests/test_project.py checks that the build keeps the buttons.
+launch_buttons:
+  notebook_interface: jupyterlab
+  binderhub_url: https://mybinder.org
+  colab_url: https://colab.research.google.com
   home_page_in_navbar: true
 
 sphinx:
@@ -43,10 +52,14 @@ sphinx:
     - scorecard
     - offline_mathjax
     - figure_downloads
+    - site_fixes
+    - benchmarks_table
   local_extensions:
     scorecard: book/_ext
     offline_mathjax: book/_ext
     figure_downloads: book/_ext
+    site_fixes: book/_ext
+    benchmarks_table: book/_ext
   config:
     bibtex_reference_style: author_year
     bibtex_default_style: unsrt
@@ -56,3 +69,5 @@ sphinx:
     intersphinx_mapping: {}
     autodoc_typehints: none  # types are in the docstrings; torch has no inventory offline
     html_show_copyright: true
+    html_context:
+      default_mode: auto  # else the theme logs "Got invalid theme mode" on a first visit
