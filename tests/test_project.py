@@ -21,6 +21,12 @@ def test_citation_version_matches_package():
     assert citation["preferred-citation"]["title"] == "Control of dynamical systems with neural networks"
 
 
+def test_intro_gives_bibtex_for_the_paper_and_the_companion_at_its_version():
+    intro = (ROOT / "book" / "intro.md").read_text()
+    assert "@misc{bottcher2025controlpaper," in intro and "eprint        = {2510.12810}" in intro
+    assert "@software{neuralcontrol," in intro and f"version = {{{nc.__version__}}}" in intro
+
+
 def bib_keys():
     return re.findall(r"^@\w+\{([^,\s]+),", (ROOT / "book" / "references.bib").read_text(), flags=re.M)
 
