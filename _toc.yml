@@ -5,6 +5,7 @@ parts:
   - caption: Front matter
     chapters:
       - file: book/notation
+      - file: book/schematics
   - caption: Discrete-time dynamics (paper §2)
     chapters:
       - file: book/beverton_holt
@@ -24,5 +25,9 @@ parts:
       - file: book/conclusions
       - file: book/scorecard
       - file: book/errata
-      - file: book/api
       - file: book/bibliography
+  - caption: Using the library
+    chapters:
+      - file: book/own_system
+      - file: book/performance
+      - file: book/api

@@ -266,7 +266,7 @@ def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
     """The scorecard as MyST Markdown lines (a count line, then one table row per record) and the counts.
 
     Each row gives the quantity, where the paper reports it, the paper's value, this book's, the tolerance and its
-    reason, the status (for ``differs``, with the reason from :data:`PAPER_VALUES` or the record's note) and a
+    reason, the status (for ``differs``, with the reason from ``PAPER_VALUES`` or the record's note) and a
     link to the cell that computed it. Raises ``ValueError`` for a malformed record or an unknown status.
     """
     counts = {status: 0 for status in STATUSES}
