@@ -27,18 +27,19 @@ def _ratio(x: float) -> str:
 
 def table_lines(summary: dict) -> list[str]:
     lines = [
-        f"Collected {summary['collected']} on {summary['collected_on']['cores']} cores "
-        f"({summary['collected_on']['cpu']}).",
-        "",
-        "| § | task | anchor | this library | anchor | anchor / ours | measured | note |",
-        "| --- | --- | --- | ---: | ---: | ---: | --- | --- |",
+        "| § | task | anchor | this library | anchor | anchor / ours | note |",
+        "| --- | --- | --- | ---: | ---: | ---: | --- |",
     ]
+    runs: dict[str, str] = {}
     for r in summary["rows"]:
+        lines.append(f"| {r['section']} | {r['task']} | {r['anchor']} | {_seconds(r['ours_s'])} | "
+                     f"{_seconds(r['anchor_s'])} | {_ratio(r['speedup'])} | {r['note']} |")
         load = " (machine loaded)" if r.get("load_warning") else ""
-        lines.append(
-            f"| {r['section']} | {r['task']} | {r['anchor']} | {_seconds(r['ours_s'])} | {_seconds(r['anchor_s'])} | "
-            f"{_ratio(r['speedup'])} | {r['date']}, {r['cores']} cores, {r['versions']}{load} | {r['note']} |"
-        )
+        runs.setdefault(r["section"], f"{r['date']}, {r['cores']} cores, {r['versions']}{load}")
+    lines += ["", "Measured (one run per section, both sides in the same run, one thread each):", ""]
+    lines += [f"- {section}: {run}" for section, run in runs.items()]
+    lines += ["", f"Collected into `benchmarks/summary.json` {summary['collected']} on "
+                  f"{summary['collected_on']['cores']} cores ({summary['collected_on']['cpu']})."]
     return lines
 
 
