@@ -78,6 +78,22 @@ def test_no_cell_hides_its_output_with_a_semicolon():
                 assert not lines[-1].rstrip().endswith(";"), f"{path.name}: {lines[-1]!r}"
 
 
+def test_every_figure_has_a_label_and_a_caption_that_names_its_paper_figure():
+    import nbformat
+
+    labels = []
+    for path in (ROOT / "book").glob("*.ipynb"):
+        for cell in nbformat.read(path, as_version=4).cells:
+            figure = cell.metadata.get("mystnb", {}).get("figure")
+            if figure:
+                labels.append(figure["name"])
+                assert re.fullmatch(r"fig-[a-z0-9-]+", figure["name"]), (path.name, figure["name"])
+                assert figure["caption"].startswith(("Paper Fig.", "Not in the paper")), (path.name, figure["name"])
+                # the label is also the file name, so save_figure must be called with it
+                assert f'nc.save_figure(fig, "{figure["name"]}")' in cell.source, (path.name, figure["name"])
+    assert len(labels) == len(set(labels)), "a figure label is used twice"
+
+
 def test_save_figure_writes_stable_png_and_pdf(tmp_path):
     nc.use_book_style()
     fig, ax = plt.subplots()
