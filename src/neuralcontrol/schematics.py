@@ -240,6 +240,13 @@ def _unrolled_discrete(ax, closed: bool, steps: int = 3) -> None:
         _arrow(ax, f.right(), states[k + 1].left())
 
 
+def _open_and_closed_loop(axes, xlim, ylims, titles, draw) -> None:
+    """Panels (b) open loop and (c) closed loop of Figs. 1 and 7: ``draw(ax, closed)`` fills each."""
+    for ax, closed, label, title, ylim in zip(axes, (False, True), ("(b)", "(c)"), titles, ylims):
+        _panel(ax, xlim, ylim, label, title)
+        draw(ax, closed)
+
+
 def discrete_time_control() -> Figure:
     """Paper Fig. 1: a discrete-time control problem with a neural network controller (NNC).
 
@@ -270,9 +277,7 @@ def discrete_time_control() -> Figure:
 
     titles = (r"open loop: $\hat{u}_k(w)$ depends on the step $k$ only",
               r"closed loop: $\hat{u}_k(x_k;w)$ is computed from the current state")
-    for ax, closed, label, title, ylim in zip(axes[1:], (False, True), ("(b)", "(c)"), titles, ylims[1:]):
-        _panel(ax, xlim, ylim, label, title)
-        _unrolled_discrete(ax, closed)
+    _open_and_closed_loop(axes[1:], xlim, ylims[1:], titles, _unrolled_discrete)
     return fig
 
 
@@ -391,9 +396,7 @@ def continuous_time_control() -> Figure:
 
     titles = (r"open loop: $\hat{u}(t;w)$ depends on the time $t$ only",
               r"closed loop: $\hat{u}(x(t);w)$ is computed from the current state")
-    for ax, closed, label, title, ylim in zip(axes[1:], (False, True), ("(b)", "(c)"), titles, ylims[1:]):
-        _panel(ax, xlim, ylim, label, title)
-        _euler_step(ax, closed)
+    _open_and_closed_loop(axes[1:], xlim, ylims[1:], titles, _euler_step)
     return fig
 
 
