@@ -14,12 +14,11 @@ from neuralcontrol import reproduce as rp
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 import colab_setup  # noqa: E402
+from run_notebooks import section_notebooks  # noqa: E402
 
 
 def test_sections_are_the_section_notebooks_of_the_toc_in_order():
-    toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
-    sections = [Path(c["file"]).name for part in toc["parts"] if "§" in part["caption"] for c in part["chapters"]]
-    assert list(rp.SECTIONS.values()) == sections
+    assert list(rp.SECTIONS.values()) == [p.stem for p in section_notebooks()]
     assert rp.section_notebook("§3.3", ROOT) == rp.section_notebook("kuramoto", ROOT) == ROOT / "book" / "kuramoto.ipynb"
 
 

@@ -6,13 +6,14 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-import yaml
 
 import neuralcontrol as nc
 from neuralcontrol.results import PAPER_VALUES, RECORD_FIELDS, STATUSES, result_anchor, scorecard_table
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
+sys.path.insert(0, str(ROOT / "tools"))
+from run_notebooks import section_notebooks, toc_notebooks  # noqa: E402
 
 
 def test_status_rule():
@@ -80,16 +81,8 @@ def test_committed_results_are_well_formed():
             nc.validate_record(rec)  # the status follows from paper, value and tolerance
 
 
-def toc_notebooks(sections_only: bool = False):
-    """The notebooks of the table of contents; with ``sections_only``, those of the paper's sections (§)."""
-    toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
-    files = [c["file"] for part in toc["parts"] if not sections_only or "§" in part["caption"]
-             for c in part["chapters"]]
-    return [ROOT / f"{f}.ipynb" for f in files if (ROOT / f"{f}.ipynb").exists()]
-
-
 def test_every_section_notebook_has_a_results_file():
-    notebooks = toc_notebooks(sections_only=True)
+    notebooks = section_notebooks()
     assert notebooks, "the table of contents lists no notebook"
     for nb in notebooks:
         assert (RESULTS / f"{nb.stem}.json").exists(), f"{nb.name} writes no results/{nb.stem}.json"

@@ -43,6 +43,13 @@ def toc_notebooks() -> list[Path]:
     return [p for p in dict.fromkeys(paths) if p.exists()]
 
 
+def section_notebooks() -> list[Path]:
+    """The notebooks of the paper's sections: those of the ``_toc.yml`` parts whose caption names a §."""
+    toc = yaml.safe_load((ROOT / "_toc.yml").read_text())
+    paths = [ROOT / f"{c['file']}.ipynb" for part in toc["parts"] if "§" in part["caption"] for c in part["chapters"]]
+    return [p for p in paths if p.exists()]
+
+
 def run(path: Path, timeout: int) -> float:
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=timeout, kernel_name="python3", record_timing=False,

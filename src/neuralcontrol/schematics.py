@@ -240,6 +240,23 @@ def _unrolled_discrete(ax, closed: bool, steps: int = 3) -> None:
         _arrow(ax, f.right(), states[k + 1].left())
 
 
+def _controller_chain(ax, source, x_controller, title, x_system, output, u_label):
+    """Panel (a) of Figs. 1 and 7: ``source`` -> controller (network icon, ``title`` above) -> ``f`` -> output.
+
+    ``output`` is ``(x, width, height, label)`` of the output box; returns the controller and ``f`` boxes.
+    """
+    controller = _nnc_box(ax, x_controller, 0.0, 1.9, 1.25)
+    _text(ax, controller.x, controller.top()[1] + 0.3, title)
+    f = _system_box(ax, x_system, 0.0, 1.1, 0.9)
+    x_out, width, height, label = output
+    out = _state_box(ax, x_out, 0.0, width, height, label)
+    _arrow(ax, source.right(), controller.left())
+    _arrow(ax, controller.right(), f.left())
+    _text(ax, (controller.right()[0] + f.left()[0]) / 2, 0.26, u_label)
+    _arrow(ax, f.right(), out.left())
+    return controller, f
+
+
 def _open_and_closed_loop(axes, xlim, ylims, titles, draw) -> None:
     """Panels (b) open loop and (c) closed loop of Figs. 1 and 7: ``draw(ax, closed)`` fills each."""
     for ax, closed, label, title, ylim in zip(axes, (False, True), ("(b)", "(c)"), titles, ylims):
@@ -262,14 +279,8 @@ def discrete_time_control() -> Figure:
     _panel(ax, xlim, ylims[0], "(a)")
     x0 = 0.6
     state = _state_box(ax, x0, 0.0, 0.8, 0.5, r"$x_k$")
-    nnc = _nnc_box(ax, 3.0, 0.0, 1.9, 1.25)
-    _text(ax, nnc.x, nnc.top()[1] + 0.3, r"NNC  $\hat{u}_k(\cdot\,;w)$")
-    f = _system_box(ax, 5.9, 0.0, 1.1, 0.9)
-    nxt = _state_box(ax, 8.2, 0.0, 1.05, 0.5, r"$x_{k+1}$")
-    _arrow(ax, state.right(), nnc.left())
-    _arrow(ax, nnc.right(), f.left())
-    _text(ax, (nnc.right()[0] + f.left()[0]) / 2, 0.26, r"$\hat{u}_k$")
-    _arrow(ax, f.right(), nxt.left())
+    nnc, f = _controller_chain(ax, state, 3.0, r"NNC  $\hat{u}_k(\cdot\,;w)$", 5.9,
+                               (8.2, 1.05, 0.5, r"$x_{k+1}$"), r"$\hat{u}_k$")
     # skip connection: from the controller's input straight to f, under the NNC
     y_skip = -1.2
     _arrow(ax, state.bottom(), (x0, y_skip), (f.x, y_skip), f.bottom(), color=_SKIP, ls=(0, (4, 2.5)))
@@ -382,14 +393,8 @@ def continuous_time_control() -> Figure:
     ax = axes[0]
     _panel(ax, xlim, ylims[0], "(a)")
     inp = _state_box(ax, 0.15, 0.0, 1.6, 0.55, r"$t$ or $x(t)$")
-    nodec = _nnc_box(ax, 3.1, 0.0, 1.9, 1.25)
-    _text(ax, nodec.x, nodec.top()[1] + 0.3, r"NODEC  $\hat{u}(\cdot\,;w)$")
-    f = _system_box(ax, 6.0, 0.0, 1.1, 0.9)
-    out = _state_box(ax, 8.3, 0.0, 1.0, 0.55, r"$\dot{x}(t)$")
-    _arrow(ax, inp.right(), nodec.left())
-    _arrow(ax, nodec.right(), f.left())
-    _text(ax, (nodec.right()[0] + f.left()[0]) / 2, 0.26, r"$\hat{u}$")
-    _arrow(ax, f.right(), out.left())
+    _, f = _controller_chain(ax, inp, 3.1, r"NODEC  $\hat{u}(\cdot\,;w)$", 6.0,
+                             (8.3, 1.0, 0.55, r"$\dot{x}(t)$"), r"$\hat{u}$")
     state = _state_box(ax, f.x, -1.35, 0.95, 0.5, r"$x(t)$")
     _arrow(ax, state.top(), f.bottom())
     _text(ax, f.x + 0.7, -0.62, "vector field", ha="left", fontsize=_FONT - 2, color=_SYS_EDGE)
