@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from neuralcontrol import reproduce as rp
+from neuralcontrol.results import ReproductionError
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -82,3 +83,22 @@ def test_launch_buttons_and_requirements_for_binder_and_colab():
     lines = [l.strip() for l in (ROOT / "requirements.txt").read_text().splitlines()]
     assert "-e ." in lines
     assert "-r ../requirements.txt" in (ROOT / ".binder" / "requirements.txt").read_text()
+
+
+def test_reproduce_compares_with_the_committed_results(tmp_path, monkeypatch):
+    demo_project(tmp_path)
+    committed = nc_results(tmp_path / "results", 1.55)
+    monkeypatch.chdir(tmp_path)
+    out = rp.reproduce("4", tmp_path / "out", progress=False)  # the demo records 1.55: reproduced
+    assert json.loads((out / "results" / "reproduction" / "mpc.json").read_text())["rows"][0]["reproduced"]
+    nc_results(committed.parent, 1.56)  # a committed value the code no longer gives
+    with pytest.raises(ReproductionError, match="mpc.J10_optimal"):
+        rp.reproduce("4", tmp_path / "out2", progress=False)
+
+
+def nc_results(directory, value):
+    from neuralcontrol import Results
+
+    results = Results("mpc", directory=directory)
+    results.record("mpc.J10_optimal", value)
+    return results.save()

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 import neuralcontrol as nc
-from neuralcontrol.results import PAPER_VALUES, RECORD_FIELDS, STATUSES, result_anchor, scorecard_table
+from neuralcontrol.results import (EXACT, PAPER_VALUES, RECORD_FIELDS, STATUSES, WALL_TIME, Reproduction,
+                                  ReproductionError, compare_records, result_anchor, scorecard_table)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
@@ -144,3 +145,87 @@ def test_the_scorecard_refuses_a_status_it_does_not_know():
 
 def test_the_scorecard_page_uses_the_directive():
     assert "```{scorecard}" in (ROOT / "book" / "scorecard.md").read_text()
+
+
+# ----------------------------------------------------------------------------- reproduction tolerances
+def test_every_registry_entry_has_a_reproduction_tolerance_with_its_reason():
+    for key, ref in PAPER_VALUES.items():
+        assert isinstance(ref.reproduction, Reproduction), key
+        assert ref.reproduction.reason, key
+
+
+def test_reproduction_tolerance_rule():
+    rel = Reproduction(rel=1e-6, reason="r")
+    assert rel.allows(1.0, 1.0 + 1e-7) and not rel.allows(1.0, 1.0 + 1e-5)
+    assert Reproduction(abs=1e-3, reason="r").allows(0.0, 5e-4)
+    assert EXACT.allows(4.0, 4.0) and not EXACT.allows(4.0, 4.0 + 1e-15)
+    assert WALL_TIME.allows(1.0, 100.0)
+    assert not rel.allows(1.0, float("nan")) and rel.allows(float("inf"), float("inf"))
+    with pytest.raises(ValueError, match="rel"):
+        Reproduction(rel=-1.0, reason="r")
+    with pytest.raises(ValueError, match="reason"):
+        Reproduction(rel=1e-6)
+
+
+def records_with(values: dict) -> list[dict]:
+    results = nc.Results("demo", directory="/nonexistent")
+    for key, value in values.items():
+        results.record(key, value)
+    return results.records
+
+
+def test_compare_records_tolerant_and_strict():
+    committed = records_with({"mpc.J10_optimal": 1.55, "kuramoto.time_agm": 15.9, "block_move.J4_nodec": 7.8e-7})
+    rounding = records_with({"mpc.J10_optimal": 1.55 * (1 + 1e-15), "kuramoto.time_agm": 11.8,
+                             "block_move.J4_nodec": 7.8e-7 * (1 + 5e-8)})
+    rows = compare_records(committed, rounding)
+    assert all(r["reproduced"] for r in rows)  # rounding and a wall time move nothing that counts
+    strict = {r["key"]: r["reproduced"] for r in compare_records(committed, rounding, strict=True)}
+    assert strict == {"mpc.J10_optimal": False, "kuramoto.time_agm": True, "block_move.J4_nodec": False}
+    changed = records_with({"mpc.J10_optimal": 1.55, "kuramoto.time_agm": 1.0, "block_move.J4_nodec": 9e-7})
+    bad = [r for r in compare_records(committed, changed) if not r["reproduced"]]
+    assert [r["key"] for r in bad] == ["block_move.J4_nodec"] and "relative change" in bad[0]["problem"]
+
+
+def test_compare_records_catches_a_missing_key_and_a_changed_status():
+    committed = records_with({"mpc.J10_optimal": 1.55, "mpc.J10_nodec": 1.5583})
+    fewer = records_with({"mpc.J10_optimal": 1.55})
+    assert [r["problem"] for r in compare_records(committed, fewer) if not r["reproduced"]] == ["no longer recorded"]
+    # 1.5583 + 1e-6 of it stays within reproduction tolerance, but a status change is a change of result
+    inside = records_with({"mpc.J10_optimal": 1.55, "mpc.J10_nodec": 1.5583})
+    inside[1]["status"] = "differs"
+    assert not compare_records(committed, inside)[1]["reproduced"]
+
+
+def test_saving_under_the_gate_compares_with_the_committed_results(tmp_path, monkeypatch):
+    committed, gate = tmp_path / "committed", tmp_path / "gate"
+    first = nc.Results("mpc", directory=committed)
+    first.record("mpc.J10_nodec", 1.5583617947239874)
+    first.save()
+    monkeypatch.setenv("NEURALCONTROL_COMPARE", str(committed))
+    again = nc.Results("mpc", directory=gate)
+    again.record("mpc.J10_nodec", 1.5583617950503303)  # another CPU's training path: 2e-10
+    again.save()
+    report = json.loads((gate / "reproduction" / "mpc.json").read_text())
+    assert report["rows"][0]["reproduced"] and not report["strict"]
+    monkeypatch.setenv("NEURALCONTROL_STRICT", "1")
+    with pytest.raises(ReproductionError, match="bit for bit"):
+        again.save()
+    monkeypatch.setenv("NEURALCONTROL_STRICT", "0")
+    other = nc.Results("mpc", directory=gate)
+    other.record("mpc.J10_nodec", 1.5590)  # another learning rate
+    with pytest.raises(ReproductionError, match="mpc.J10_nodec: committed 1.5583617947239874, now 1.559"):
+        other.save()
+    monkeypatch.setenv("NEURALCONTROL_COMPARE", str(gate))
+    with pytest.raises(ValueError, match="points at the folder being written"):
+        other.save()
+
+
+def test_a_damaged_results_file_is_named(tmp_path):
+    path = tmp_path / "mpc.json"
+    path.write_text("[{")
+    with pytest.raises(ValueError, match="mpc.json: not a results file"):
+        nc.results.read_records(path)
+    path.write_text('{"key": 1}')
+    with pytest.raises(ValueError, match="list of records"):
+        nc.results.read_records(path)

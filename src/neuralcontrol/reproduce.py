@@ -4,7 +4,10 @@ The computation of a section is its notebook's code, so this runs exactly that c
 namespace (no kernel), with a progress bar over the cells, from the notebook's folder (``book/``) as Jupyter
 would. Figures and results go to ``--out`` (default ``_build/reproduce/<section>/``: ``figures/``,
 ``results/<section>.json``) through ``save_figure`` and ``Results``, so the committed ones are not touched; what
-the cells print, and the value of each cell's last expression, goes to ``<out>/output.txt``. Matplotlib draws
+the cells print, and the value of each cell's last expression, goes to ``<out>/output.txt``. The results are
+compared with the committed ``results/<section>.json`` as the notebook gate compares them, within each value's
+reproduction tolerance: the run fails if one left it, and ``results/reproduction/<section>.json`` holds the
+comparison. Matplotlib draws
 off-screen. The Colab set-up cell is skipped. A cell that raises stops the run with its traceback and exit
 status 1.
 
@@ -26,7 +29,7 @@ import traceback
 from pathlib import Path
 
 from .plotting import FIGURES_ENV
-from .results import RESULTS_ENV, project_root
+from .results import COMPARE_ENV, RESULTS_ENV, STRICT_ENV, project_root
 
 # The paper's sections and their notebooks, in the paper's order (tests/test_project.py checks it against _toc.yml).
 SECTIONS = {
@@ -93,9 +96,12 @@ def reproduce(section: str, out: str | os.PathLike | None = None, *, progress: b
     pd.set_option("display.width", 200)  # tables in output.txt as wide as they are, not folded at 80 columns
     pd.set_option("display.max_columns", None)
 
-    saved = {k: os.environ.get(k) for k in (FIGURES_ENV, RESULTS_ENV)}
+    saved = {k: os.environ.get(k) for k in (FIGURES_ENV, RESULTS_ENV, COMPARE_ENV, STRICT_ENV)}
     os.environ[FIGURES_ENV] = str(out / "figures")
     os.environ[RESULTS_ENV] = str(out / "results")
+    if (root / "results").is_dir():  # a clone of the repository: compare with its committed results
+        os.environ[COMPARE_ENV] = str(root / "results")
+    os.environ[STRICT_ENV] = "0"
     cwd = os.getcwd()
     namespace: dict = {"__name__": "__main__"}
     start = time.perf_counter()
@@ -156,4 +162,9 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     figures = sorted(p.name for p in (out / "figures").glob("*.png"))
     print(f"wrote {out}: {len(figures)} figures ({', '.join(figures)}), results/, output.txt")
+    for report in sorted((out / "results" / "reproduction").glob("*.json")):
+        rows = [r for r in json.loads(report.read_text())["rows"] if r["compared"]]
+        largest = max((r["relative_change"] for r in rows), default=0.0)
+        print(f"{report.stem}: all {len(rows)} compared results within their reproduction tolerance of the "
+              f"committed ones (largest relative change {largest:.1e})")
     return 0
