@@ -2,12 +2,16 @@
 # alone (it installs the package too, as Binder and Colab do).
 #   make book   install, execute every notebook (in place, timed), build the HTML book into _build/html
 #   make test   install, run the unit tests and the notebook gate (nbval)
+# Both run JOBS notebooks at once (one per core), longest first, each kernel on one torch thread.
 VENV   ?= .venv
 PYTHON ?= python3
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+JOBS   ?= 2
+# pytest-xdist: each notebook in one worker (its cells in order, one kernel), in the order book/conftest.py sets
+XDIST  := -n $(JOBS) --dist loadfile --no-loadscope-reorder
 
-.PHONY: book test setup notebooks html html-strict browser-test reproduce clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto
+.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto
 
 setup: $(STAMP)
 
@@ -20,7 +24,7 @@ $(STAMP): requirements.txt pyproject.toml
 	@touch $@
 
 notebooks: setup
-	$(PY) tools/run_notebooks.py
+	$(PY) tools/run_notebooks.py --jobs $(JOBS)
 
 html: setup
 	$(VENV)/bin/jupyter-book build . --all
@@ -45,8 +49,14 @@ browser-test: setup
 reproduce: setup
 	$(PY) -m neuralcontrol reproduce $(SECTION)
 
+# The gate: unit tests, and every notebook executed by nbval, its checked cells compared as text and its
+# recorded results compared with results/ within their reproduction tolerances (book/conftest.py).
 test: setup
-	$(PY) -m pytest
+	$(PY) -m pytest $(XDIST)
+
+# On the machine that recorded the committed outputs: every output as text, every recorded value bit for bit.
+test-strict: setup
+	$(PY) -m pytest $(XDIST) --reproduction=strict
 
 clean:
 	rm -rf _build

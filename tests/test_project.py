@@ -54,16 +54,18 @@ def test_every_toc_entry_exists():
         assert (ROOT / f"{f}.md").exists() or (ROOT / f"{f}.ipynb").exists(), f
 
 
-def test_nbval_markers_are_exact():
-    # nbval honours a marker only as a comment line holding the marker alone: "# NBVAL_IGNORE_OUTPUT
-    # (why)" is silently ignored, and the cell's timings then fail the gate on the next run.
+def test_nbval_is_steered_by_cell_tags_not_by_comments_a_reader_sees():
+    # nbval's comment markers (# NBVAL_...) show in the book; its cell tags do the same job unseen. Only the
+    # tags that nbval knows may appear, so a misspelt tag cannot silently leave a cell unchecked.
     import nbformat
 
+    known = {"nbval-check-output", "nbval-ignore-output", "nbval-skip", "nbval-raises-exception"}
     for path in (ROOT / "book").glob("*.ipynb"):
         for cell in nbformat.read(path, as_version=4).cells:
-            for line in cell.source.splitlines():
-                if "NBVAL_" in line:
-                    assert re.fullmatch(r"#\s*NBVAL_[A-Z_]+", line.strip()), f"{path.name}: {line!r}"
+            assert "NBVAL_" not in cell.source, f"{path.name}: a comment marker in {cell.source[:60]!r}"
+            tags = {t for t in cell.metadata.get("tags", []) if t.startswith("nbval")}
+            assert tags <= known, f"{path.name}: unknown nbval tags {sorted(tags - known)}"
+            assert len(tags) <= 1, f"{path.name}: conflicting nbval tags {sorted(tags)}"
 
 
 def test_no_cell_hides_its_output_with_a_semicolon():
