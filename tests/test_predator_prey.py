@@ -104,7 +104,9 @@ def test_bookkeeping_invariants_on_a_small_batch():
         assert (state.prey[ENERGY] >= 0).all() and (state.predators[ENERGY] >= 0).all()
         assert (counts >= 0).all()
         for pool in (state.prey, state.predators):
-            assert ((pool[0] >= 0) & (pool[0] < 15) & (pool[1] >= 0) & (pool[1] < 15)).all()
+            x, y = abm.positions(pool)
+            assert ((x >= 0) & (x < 15) & (y >= 0) & (y < 15)).all()
+            assert torch.equal(pool[:2], pool[:2].round())  # positions stay on the fixed-point grid
 
 
 def test_same_seed_same_run_and_select_keeps_a_replica():

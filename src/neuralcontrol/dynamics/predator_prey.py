@@ -21,13 +21,25 @@ Movement (``walk``): ``"heading"`` is NetLogo's ``rt random 50 lt random 50 fd 1
 with continuous positions); ``"lattice"`` a von Neumann lattice walk. ``drift`` is the paper's
 unspecified "bias toward +x" as a mean displacement per step along +x (0 in NetLogo).
 
-Layout: the animals of all replicas of a batch live in one flat pool per species, a ``(5, N)`` float
-tensor of rows x, y, heading, energy, replica, so a batch of replicas is one tensor program; the
-nutrient grid is an int tensor ``(replicas * L * L,)`` holding the step from which each cell is rich.
+Exact arithmetic: positions are fixed-point numbers, whole multiples of ``1 / position_scale`` of a cell
+(``2^-15`` on the paper's 255 x 255 grid), headings whole degrees, and a step forward adds a tabulated,
+rounded ``(sin, cos)`` of the heading. NetLogo's positions are floating point, and so were this model's
+at first: a sine from another CPU's vector kernels then moved an animal across a cell border now and
+then, and a few hundred steps later the realisation was another one. Now positions and headings are
+integers below 2^24, exact in float32, and nothing else touches them but additions, comparisons and
+remainders, so the same seed gives the same counts on every CPU. The one difference from NetLogo this
+needs: an offspring turns by a whole number of degrees, ``random 360``, where NetLogo draws
+``random-float 360``.
+
+Layout: the animals of all replicas of a batch live in one flat pool per species, a ``(5, N)`` float32
+tensor of rows x, y (in units of ``1 / position_scale`` cell), heading, energy, replica, so a batch of
+replicas is one tensor program; the nutrient grid is an int tensor ``(replicas * L * L,)`` holding the
+step from which each cell is rich.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -38,6 +50,7 @@ from .._checks import check_nonnegative, check_nonnegative_int, check_positive_i
 __all__ = ["PredatorPreyABM", "ABMState"]
 
 X, Y, HEADING, ENERGY, REPLICA = range(5)
+EXACT_FLOAT32 = 2**24  # every integer below this is exact in float32
 _NONE = torch.iinfo(torch.int32).max  # an empty cell in the priority scratch
 
 
@@ -180,6 +193,17 @@ class PredatorPreyABM:
         # NetLogo's turn: random 50 - random 50 degrees, drawn as one integer in 0..2499.
         self._turns = torch.arange(2500, device=self.device)
         self._turns = (self._turns // 50 - self._turns % 50).to(torch.float32)
+        # The finest power-of-two grid on which a position, plus a step and the drift, stays an exact float32.
+        self.position_scale = 2 ** min(16, int(math.log2(EXACT_FLOAT32 / (self.L + 2))))
+        if self.position_scale < 16:
+            raise ValueError(f"L must be below {EXACT_FLOAT32 // 16 - 2} for exact float32 positions, got {L!r}")
+        # One step forward at each whole heading (0 is +y, 90 is +x), rounded to the position grid: the
+        # table is exact integers, whatever libm computed the sines.
+        scale = self.position_scale
+        self._step = torch.tensor([[round(math.sin(math.radians(h)) * scale), round(math.cos(math.radians(h)) * scale)]
+                                   for h in range(360)], dtype=torch.float32, device=self.device)
+        self._drift = float(round(self.drift * scale))  # the drift, on the same grid
+        self._extent = float(self.L * scale)
         self._scratch: dict[tuple[int, int], torch.Tensor] = {}
 
     # ----------------------------------------------------------------- set-up
@@ -208,11 +232,10 @@ class PredatorPreyABM:
         def animals(n: int, gain: float) -> torch.Tensor:
             total = n * replicas
             pool = torch.empty(5, total, device=dev)
-            pool[X] = torch.rand(total, generator=g, device=dev) * L
-            pool[Y] = torch.rand(total, generator=g, device=dev) * L
-            pool[HEADING] = torch.randint(0, 360, (total,), generator=g, device=dev).float()
-            pool[ENERGY] = torch.randint(0, max(int(2 * gain), 1), (total,), generator=g, device=dev).float()
-            pool[REPLICA] = torch.arange(replicas, device=dev).repeat_interleave(n).float()
+            pool[X:Y + 1] = torch.randint(0, L * self.position_scale, (2, total), generator=g, device=dev)
+            pool[HEADING] = torch.randint(0, 360, (total,), generator=g, device=dev)
+            pool[ENERGY] = torch.randint(0, max(int(2 * gain), 1), (total,), generator=g, device=dev)
+            pool[REPLICA] = torch.arange(replicas, device=dev).repeat_interleave(n)
             return pool
 
         return ABMState(t=0, replicas=replicas, prey=animals(self.initial_prey, self.prey_gain),
@@ -303,24 +326,25 @@ class PredatorPreyABM:
             dx = (r < p_plus).float() - ((r >= p_plus) & (r < p_plus + p_minus)).float()
             up = (r >= p_plus + p_minus) & (r < p_plus + p_minus + 0.25)
             down = r >= p_plus + p_minus + 0.25
-            pool[X].add_(dx).remainder_(L)
-            pool[Y].add_(up.float() - down.float()).remainder_(L)
+            pool[X].add_(dx, alpha=self.position_scale)
+            pool[Y].add_(up.float() - down.float(), alpha=self.position_scale)
+            pool[X:Y + 1].remainder_(self._extent)
 
     def _forward(self, pool: torch.Tensor) -> None:
-        """NetLogo's ``fd 1`` (heading 0 is +y, 90 is +x), plus the drift, on the torus."""
-        h = torch.deg2rad(pool[HEADING])
-        x = pool[X].add_(torch.sin(h))
-        if self.drift:
-            x.add_(self.drift)
-        x.remainder_(self.L)
-        pool[Y].add_(torch.cos_(h)).remainder_(self.L)
+        """NetLogo's ``fd 1`` (heading 0 is +y, 90 is +x), plus the drift, on the torus; exact."""
+        pool[X:Y + 1].add_(self._step.index_select(0, pool[HEADING].long()).T)
+        if self._drift:
+            pool[X].add_(self._drift)
+        pool[X:Y + 1].remainder_(self._extent)  # exact on integers: a - L floor(a / L)
+
+    def positions(self, pool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The ``x`` and ``y`` of every animal of ``pool`` in cells, in ``[0, L)``."""
+        return pool[X] / self.position_scale, pool[Y] / self.position_scale
 
     def _cell(self, pool: torch.Tensor) -> torch.Tensor:
         L = self.L
-        # floor for x >= 0; the clamp catches a float remainder rounded up to L (probability ~1e-7)
-        px = pool[X].long().clamp_(max=L - 1)
-        py = pool[Y].long().clamp_(max=L - 1)
-        return (pool[REPLICA].long() * L + py) * L + px
+        cx, cy = torch.floor(pool[X:Y + 1] * (1.0 / self.position_scale))  # exact: a power of two
+        return ((pool[REPLICA] * L + cy) * L + cx).long()
 
     def _scratch_for(self, state: ABMState, slot: int) -> torch.Tensor:
         """A per-cell work tensor, kept between steps: slots 0 and 1 hold int32 priorities (all
@@ -386,18 +410,19 @@ class PredatorPreyABM:
     def _die_and_reproduce(self, pool: torch.Tensor, alive: torch.Tensor, rate: float,
                            g: torch.Generator) -> torch.Tensor:
         """Drop the dead; each survivor reproduces with probability ``rate`` percent: its energy is
-        halved and shared with one offspring, which turns by ``random-float 360`` and steps once."""
-        births = alive & (torch.rand(pool.shape[1], generator=g, device=pool.device) * 100 < rate)
-        pool[ENERGY].mul_(1.0 - 0.5 * births)
-        if not bool(alive.all()):
-            survivors = alive.nonzero().squeeze(1)
-            pool, births = pool.index_select(1, survivors), births.index_select(0, survivors)
-        young = pool.index_select(1, births.nonzero().squeeze(1))
-        if young.shape[1]:
-            turn = torch.rand(young.shape[1], generator=g, device=pool.device)
-            young[HEADING].add_(turn, alpha=360.0).remainder_(360.0)
+        halved and shared with one offspring, which turns by ``random 360`` degrees and steps once.
+        The survivors and copies of the parents come out of one gather; the copies then turn and step."""
+        births = alive & (torch.rand(pool.shape[1], generator=g, device=pool.device) < rate / 100)
+        pool[ENERGY].mul_(torch.where(births, 0.5, 1.0))
+        survivors, parents = alive.nonzero().squeeze(1), births.nonzero().squeeze(1)
+        if parents.numel() == 0 and survivors.numel() == pool.shape[1]:
+            return pool
+        pool = pool.index_select(1, torch.cat([survivors, parents]))
+        if parents.numel():
+            young = pool[:, survivors.numel():]  # a view: the offspring, in place
+            turn = torch.randint(0, 360, (parents.numel(),), generator=g, device=pool.device)
+            young[HEADING].add_(turn).remainder_(360.0)
             self._forward(young)
-            pool = torch.cat([pool, young], dim=1)
         return pool
 
     def _check_removal(self, k: torch.Tensor, state: ABMState, name: str) -> torch.Tensor:
@@ -429,7 +454,8 @@ class PredatorPreyABM:
         order = torch.argsort(rep[cand].double() + u[cand])
         cand = cand[order]
         rc = rep[cand]
-        start = torch.cumsum(torch.bincount(rc, minlength=state.replicas), 0) - torch.bincount(rc, minlength=state.replicas)
+        per_replica = torch.bincount(rc, minlength=state.replicas)
+        start = torch.cumsum(per_replica, 0) - per_replica
         rank = torch.arange(cand.numel(), device=pool.device) - start[rc]
         keep = torch.ones(pool.shape[1], dtype=torch.bool, device=pool.device)
         keep[cand[rank < k[rc]]] = False

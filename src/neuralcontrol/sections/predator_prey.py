@@ -13,7 +13,7 @@ import torch
 
 from ..abm_control import controlled_rollout, fit_linear_response, j2_loss, reached_means
 from ..controllers.removal import RemovalNNC, removal_control
-from ..dynamics.predator_prey import REPLICA, X, Y, ABMState, PredatorPreyABM
+from ..dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM
 from ..plotting import COLORS
 from ..training import TrainResult, train
 
@@ -266,8 +266,9 @@ def plot_snapshot(abm: PredatorPreyABM, state: ABMState, replica: int = 0, windo
         ax.imshow(rich[:size, :size], origin="lower", cmap=cmap, vmin=0, vmax=1,
                   extent=(0, size, 0, size), interpolation="nearest")
         for pool, color, label, marker in ((state.prey, "white", "prey", "o"), (state.predators, "black", "predators", "^")):
-            sel = (pool[REPLICA] == replica) & (pool[X] < size) & (pool[Y] < size)
-            ax.scatter(pool[X, sel].numpy(), pool[Y, sel].numpy(), s=14 if size == window else 0.3,
+            x, y = abm.positions(pool)
+            sel = (pool[REPLICA] == replica) & (x < size) & (y < size)
+            ax.scatter(x[sel].numpy(), y[sel].numpy(), s=14 if size == window else 0.3,
                        c=color, marker=marker, edgecolors="none" if size == L else "k",
                        linewidths=0.3, label=label)
         ax.set(xlim=(0, size), ylim=(0, size), xticks=[], yticks=[],
