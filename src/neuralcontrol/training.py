@@ -83,7 +83,7 @@ class TrainResult:
 
 
 def train(
-    model: nn.Module,
+    model: nn.Module | Callable[[], nn.Module],
     loss_fn: Callable[[nn.Module, int], torch.Tensor],
     *,
     epochs: int,
@@ -103,15 +103,22 @@ def train(
 ) -> TrainResult:
     """Minimise ``loss_fn(model, epoch)`` for ``epochs`` epochs with Adam, RMSprop or SGD.
 
+    One seed reproduces the run when ``model`` is a function that builds the controller
+    (``train(lambda: NNC(...), loss_fn, seed=0, ...)``): the generators are seeded first, then the
+    model is built, then trained, so its initialisation is part of the seeded run. A model passed
+    already built keeps the initialisation it has; the seed then governs the training's random draws only.
+
     Args:
-        model: the controller (moved to ``device`` when one is given).
+        model: the controller, or a function of no arguments that builds it (moved to ``device`` when
+            one is given).
         loss_fn: returns a scalar tensor; called once per epoch.
         epochs: total number of epochs (a resumed run continues up to this number).
         lr: learning rate (for every parameter group without its own ``lr``).
         optimizer: ``"adam"``, ``"rmsprop"`` or ``"sgd"``.
         optimizer_kwargs: extra keyword arguments for the optimiser.
         parameters: parameters or parameter groups to optimise; default ``model.parameters()``.
-        seed: seeds all generators before the first epoch of a fresh run (``None``: leave them).
+        seed: seeds all generators before a fresh run (before ``model`` is built, when it is a
+            function); ``None`` leaves them as they are.
         device: where to train; default: leave the model where it is.
         checkpoint: a file to save to every ``checkpoint_every`` epochs, on interruption and at the
             end; when the file exists the run resumes from it (weights, optimiser, history, RNG).
@@ -129,18 +136,33 @@ def train(
     validate_every = check_positive_int(validate_every, "validate_every")
     if optimizer.lower() not in OPTIMIZERS:
         raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)}, got {optimizer!r}")
+    path = Path(checkpoint) if checkpoint is not None else None
+    resuming = path is not None and path.exists()
+    if seed is not None:
+        seed = check_nonnegative_int(seed, "seed")
+    if not isinstance(model, nn.Module):
+        if not callable(model):
+            raise ValueError(f"model must be an nn.Module or a function that builds one, got {type(model).__name__}")
+        if seed is not None and not resuming:
+            seed_everything(seed)
+            seed = None  # seeded once, before building: the initialisation is part of the run
+        built = model()
+        if not isinstance(built, nn.Module):
+            raise ValueError(f"model() must return an nn.Module, got {type(built).__name__}")
+        model = built
     if device is not None:
         model.to(device)
     params = list(model.parameters()) if parameters is None else list(parameters)
-    opt = OPTIMIZERS[optimizer.lower()](params, lr=lr, **(optimizer_kwargs or {}))
+    # foreach: one multi-tensor update instead of a loop over the parameters; for the book's small networks
+    # the loop's per-tensor overhead was half of an epoch on the CPU (the update itself is the same)
+    opt = OPTIMIZERS[optimizer.lower()](params, lr=lr, **{"foreach": True, **(optimizer_kwargs or {})})
     schedule = torch.optim.lr_scheduler.LambdaLR(opt, lr_lambda) if lr_lambda is not None else None
 
     history: list[float] = []
     validation: list[tuple[int, float]] = []
     best_loss, best_epoch, best_state = math.inf, -1, _clone_state(model)
     start, resumed_from = 0, None
-    path = Path(checkpoint) if checkpoint is not None else None
-    if path is not None and path.exists():
+    if resuming:
         state = torch.load(path, map_location=next(model.parameters()).device, weights_only=False)
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])

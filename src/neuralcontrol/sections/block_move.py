@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -69,9 +70,10 @@ def terminal_loss(solution: Solution, setup: Setup) -> torch.Tensor:
     return ((solution.x[-1, 0] - torch.tensor(setup.target, dtype=torch.float64)) ** 2).sum()
 
 
-def fit(setup: Setup, model: NODEC, *, epochs: int = 100, lr: float = 5e-3, mu: float = 0.0,
+def fit(setup: Setup, model: NODEC | Callable[[], NODEC], *, epochs: int = 100, lr: float = 5e-3, mu: float = 0.0,
         seed: int = 0) -> TrainResult:
-    """Adam on ``J4`` (``mu = 0``) or ``J5 = J4 + mu W``; the best model is kept."""
+    """Adam on ``J4`` (``mu = 0``) or ``J5 = J4 + mu W``; the best model is kept. ``model`` is a NODEC or a
+    function that builds one: then ``seed`` is set before it is built (a random initialisation)."""
 
     def loss_fn(model, epoch):
         s = setup.solve(model)
@@ -100,9 +102,8 @@ def mu_sweep(setup: Setup, mus, *, epochs: int = 100, lr: float = 0.1, seed: int
     a learning rate of 0.1 throws a clamped network outside [0, 2], where its gradient is zero."""
     rows = []
     for mu in mus:
-        torch.manual_seed(seed)
-        model = setup.controller(8, 6, "ELU", init="kaiming", bound="sigmoid")
-        result = fit(setup, model, epochs=epochs, lr=lr, mu=mu, seed=seed)
+        result = fit(setup, lambda: setup.controller(8, 6, "ELU", init="kaiming", bound="sigmoid"),
+                     epochs=epochs, lr=lr, mu=mu, seed=seed)
         with torch.no_grad():
             s = setup.solve(result.best_model)
         rows.append({"mu": mu, "J4": float(terminal_loss(s, setup)), "W": float(work(s)[0]),
