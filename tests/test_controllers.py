@@ -121,3 +121,42 @@ def test_state_scale_divides_the_closed_loop_input():
     assert float(model(0, torch.tensor([[2.0, 8.0]])).detach()) == 1.0 + 2.0
     with pytest.raises(ValueError, match="state_scale"):
         nc.NNC(1, n_states=2, closed_loop=True, state_scale=(1.0, 0.0))
+
+
+# ----------------------------------------------------------------------------- NNCEnsemble
+def test_ensemble_members_compute_what_each_network_computes_alone():
+    from torch import nn
+
+    members = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        members.append(nc.NNC(1, hidden=(4, 3), activation=nn.ReLU, output=nc.SigmoidBound(0, 1),
+                              time_range=(0, 9)).double())
+    ensemble = nc.NNCEnsemble(members)
+    schedule = ensemble.schedule(10)
+    assert schedule.shape == (10, 3, 1)
+    for e, member in enumerate(members):
+        # float64 batched and single products of 4-term sums: equal to rounding
+        assert torch.allclose(schedule[:, e], member.schedule(10), rtol=0, atol=1e-15)
+        assert torch.allclose(ensemble.member(e).schedule(10), member.schedule(10), rtol=0, atol=0)
+
+
+def test_a_closed_loop_ensemble_takes_one_batch_per_member():
+    from torch import nn
+
+    members = [nc.NNC(2, n_states=3, closed_loop=True, hidden=(5,), activation=nn.Tanh, output_bias=False)
+               for _ in range(2)]
+    ensemble = nc.NNCEnsemble(members)
+    x = torch.randn(2, 7, 3)
+    u = ensemble(0, x)
+    assert u.shape == (2, 7, 2)
+    assert torch.allclose(u[1], members[1](0, x[1]), atol=1e-6)
+    with pytest.raises(ValueError, match="shape"):
+        ensemble(0, x[0])
+
+
+def test_an_ensemble_needs_members_of_one_architecture():
+    with pytest.raises(ValueError, match="members"):
+        nc.NNCEnsemble([])
+    with pytest.raises(ValueError, match="architecture"):
+        nc.NNCEnsemble([nc.NNC(1, hidden=(4,)), nc.NNC(1, hidden=(5,))])

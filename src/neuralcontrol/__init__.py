@@ -26,6 +26,7 @@ from .baselines import (
 )
 from .controllers import (
     NNC,
+    NNCEnsemble,
     NODEC,
     BaseStockPolicy,
     BoundedInteger,
@@ -86,7 +87,7 @@ __all__ = [
     "adjoint_gradient_method", "AGMResult",
     "fit_linear_response", "controlled_rollout", "ControlledRun", "reached_means", "j2_loss",
     "FiniteHorizonCost",
-    "NNC", "mlp", "BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory", "SigmoidBound", "ClampBound", "FloorPositivePart", "RoundSTE", "BoundedInteger",
+    "NNC", "NNCEnsemble", "mlp", "BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory", "SigmoidBound", "ClampBound", "FloorPositivePart", "RoundSTE", "BoundedInteger",
     "floor_positive_part", "round_ste",
     "beverton_holt_sweep", "SweepResult", "direct_optimum", "DirectResult",
     "BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",

@@ -1,6 +1,7 @@
 """Controllers: NNCs, their output maps, and straight-through estimators for integer controls."""
 
 from .inventory_policies import BaseStockPolicy, CappedDualIndexPolicy, InitialInventory
+from .ensemble import NNCEnsemble
 from .nnc import NNC, mlp
 from .nodec import NODEC
 from .outputs import ClampBound, SigmoidBound
@@ -12,6 +13,7 @@ __all__ = [
     "CappedDualIndexPolicy",
     "InitialInventory",
     "NNC",
+    "NNCEnsemble",
     "NODEC",
     "RemovalNNC",
     "removal_control",

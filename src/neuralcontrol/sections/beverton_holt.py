@@ -12,12 +12,12 @@ import torch
 from torch import nn
 
 from ..baselines import DirectResult, SweepResult, beverton_holt_sweep, direct_optimum
-from ..controllers import NNC, SigmoidBound
+from ..controllers import NNC, NNCEnsemble, SigmoidBound
 from ..dynamics import BevertonHolt, harvest_benefit, rollout
 from ..plotting import COLORS
 from ..training import TrainResult, seed_everything, train, trajectory_loss
 
-__all__ = ["Setup", "NNCConfig", "Solution", "solve", "fit_nnc", "seed_study", "x0_sweep", "best_constant_harvest",
+__all__ = ["Setup", "NNCConfig", "Solution", "solve", "fit_nnc", "seed_study", "best_losses", "x0_sweep", "best_constant_harvest",
            "plot_population_and_control", "plot_x0_sweep"]
 
 
@@ -76,12 +76,11 @@ class Solution:
 
 
 def fit_nnc(setup: Setup, config: NNCConfig = NNCConfig(), seed: int = 0, progress: bool = False) -> TrainResult:
-    """Train the open-loop NNC on ``-J1`` from ``setup.x0``; the best model is kept."""
-    seed_everything(seed)
-    model = config.controller(setup.T)
+    """Train the open-loop NNC on ``-J1`` from ``setup.x0``; the best model is kept. ``seed`` is set before
+    the network is built, so it alone reproduces the run."""
     loss = trajectory_loss(setup.system, setup.J1, setup.initial_state(), setup.T, maximize=True)
-    return train(model, loss, epochs=config.epochs, lr=config.lr, optimizer=config.optimizer,
-                 seed=seed, progress=progress, description="Beverton-Holt NNC")
+    return train(lambda: config.controller(setup.T), loss, epochs=config.epochs, lr=config.lr,
+                 optimizer=config.optimizer, seed=seed, progress=progress, description="Beverton-Holt NNC")
 
 
 def solve(setup: Setup = Setup(), config: NNCConfig = NNCConfig(), seed: int = 0, progress: bool = False) -> Solution:
@@ -98,13 +97,34 @@ def solve(setup: Setup = Setup(), config: NNCConfig = NNCConfig(), seed: int = 0
 
 def seed_study(setup: Setup, configs: dict[str, NNCConfig], seeds: range, J_star: float) -> pd.DataFrame:
     """Relative gap ``(J* - J_nnc) / J*`` of the best model for each configuration and seed."""
-    rows = {}
-    for name, config in configs.items():
-        rows[name] = [(J_star + fit_nnc(setup, config, seed).best_loss) / J_star for seed in seeds]
+    rows = {name: [(J_star + best) / J_star for best in best_losses(setup, config, seeds)]
+            for name, config in configs.items()}
     table = pd.DataFrame(rows, index=pd.Index(list(seeds), name="seed")).T
     table.insert(0, "median", table.median(axis=1))
     table.insert(1, "seeds within 1%", (table.iloc[:, 1:] <= 0.01).sum(axis=1))
     return table
+
+
+def best_losses(setup: Setup, config: NNCConfig, seeds) -> list[float]:
+    """The best training loss ``-J1`` of :func:`fit_nnc` for each seed, every seed trained at once as one
+    :class:`~neuralcontrol.controllers.NNCEnsemble` (each member built after its own seed; the same losses
+    as one run per seed, up to the rounding of batched products)."""
+    members = []
+    for seed in seeds:
+        seed_everything(seed)
+        members.append(config.controller(setup.T))
+    x0 = setup.initial_state().expand(len(members), 1)
+    losses = []
+
+    def loss_fn(model: NNCEnsemble, epoch: int) -> torch.Tensor:
+        x, u = rollout(setup.system, x0, setup.T, u=model.schedule(setup.T))
+        J = -setup.J1(x, u)  # one loss per member, recorded before the step as train() records its loss
+        losses.append(J.detach())
+        return J.sum()
+
+    train(NNCEnsemble(members), loss_fn, epochs=config.epochs, lr=config.lr, optimizer=config.optimizer,
+          seed=None, progress=False, description="Beverton-Holt NNC seeds")
+    return torch.stack(losses).min(0).values.tolist()
 
 
 def best_constant_harvest(setup: Setup) -> float:
