@@ -112,6 +112,17 @@ class NNC(nn.Module):
         u = self.output(self.net((k - self.time_offset) / self.time_scale))
         return u.expand(batch, self.n_controls) if k.shape[0] == 1 else u
 
+    def trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """The control along a whole solution in one evaluation: times ``t`` ``(T,)`` and states ``x``
+        ``(T, batch, n)`` give ``(T, batch, m)``, what calling the NNC at each time would give."""
+        T, batch = x.shape[0], x.shape[1]
+        if self.closed_loop:
+            return self.forward(t, x.reshape(T * batch, -1)).reshape(T, batch, self.n_controls)
+        param = next(self.net.parameters())
+        k = torch.as_tensor(t, dtype=param.dtype, device=param.device).reshape(-1, 1)
+        u = self.output(self.net((k - self.time_offset) / self.time_scale))
+        return u[:, None, :].expand(T, batch, self.n_controls)
+
     def schedule(self, T: int) -> torch.Tensor:
         """Open loop only: the whole control sequence ``u_0, ..., u_{T-1}`` as ``(T, m)``."""
         if self.closed_loop:

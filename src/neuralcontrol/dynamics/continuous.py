@@ -54,6 +54,14 @@ class ClosedLoop(nn.Module):
     def forward(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         return self.system.f(t, x, self.control(t, x))
 
+    def control_trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """The control along a solution, ``(len(t), batch, m)``: one call of the controller's
+        ``trajectory(t, x)`` when it has one (an NNC evaluates all times at once), else one call per time."""
+        trajectory = getattr(self.controller, "trajectory", None)
+        if trajectory is not None:
+            return trajectory(t, x)
+        return torch.stack([self.control(tk, xk) for tk, xk in zip(t, x)])
+
 
 def check_time_grid(t: torch.Tensor, name: str = "t") -> torch.Tensor:
     """A 1-D, finite, strictly increasing time grid of at least two points."""
@@ -107,6 +115,6 @@ def solve(
     if adjoint:
         kwargs["adjoint_params"] = tuple(loop.parameters())
     x = integrate(loop, x0, t, **kwargs)
-    u = torch.stack([loop.control(tk, xk) for tk, xk in zip(t, x)])
+    u = loop.control_trajectory(t, x)
     return Solution(t=t, x=x, u=u, solver={"method": method, "rtol": rtol, "atol": atol,
                                            "options": options or {}, "adjoint": adjoint})

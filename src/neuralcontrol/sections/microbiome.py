@@ -63,15 +63,31 @@ class Schedule:
     points_per_day: int = 10
 
 
-def _segment(system, x0, t0, t1, per_day, dose, solver):
-    """One piece of the course with a smooth control: ``dose(t) -> (clindamycin, targeted)``."""
+class _Dosing:
+    """The controller of one piece of the course: clindamycin at a constant level and the targeted drug
+    ``targeted(t)`` (a function of a 1-D tensor of times, one dose per time; ``None``: none). Its
+    ``trajectory`` doses a whole grid in one call, so a NODEC is evaluated once per grid, not per point."""
+
+    def __init__(self, clindamycin: float, targeted: Optional[Callable] = None):
+        self.clindamycin, self.targeted = clindamycin, targeted
+
+    def doses(self, t: torch.Tensor) -> torch.Tensor:
+        t = t.reshape(-1)
+        targeted = torch.zeros_like(t) if self.targeted is None else self.targeted(t).reshape(t.shape)
+        return torch.stack([torch.full_like(t, self.clindamycin), targeted], dim=1)
+
+    def __call__(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        return self.doses(t).expand(x.shape[0], 2)
+
+    def trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        return self.doses(t)[:, None, :].expand(t.shape[0], x.shape[1], 2)
+
+
+def _segment(system, x0, t0, t1, per_day, dosing: _Dosing, solver):
+    """One piece of the course, with a dosing that is smooth on it."""
     n = max(2, int(round((t1 - t0) * per_day)) + 1)
     t = torch.linspace(t0, t1, n, dtype=torch.float64)
-
-    def controller(t, x):
-        return dose(t).reshape(1, 2).expand(x.shape[0], 2)
-
-    return solve(system, controller, x0, t, **solver)
+    return solve(system, dosing, x0, t, **solver)
 
 
 def course(system: GeneralizedLotkaVolterra, x0: torch.Tensor, targeted: Optional[Callable] = None,
@@ -79,21 +95,16 @@ def course(system: GeneralizedLotkaVolterra, x0: torch.Tensor, targeted: Optiona
            before: Optional[list[Solution]] = None) -> list[Solution]:
     """The whole course as four solutions, restarted at every switch of the dosing (days 0–1, 1–100,
     100–110, 110–150), so no solver step straddles a discontinuity. ``targeted(t)`` is the targeted
-    dose (``None``: none). ``before``: the first two pieces from an earlier call (they do not depend
-    on the targeted dose), to reuse in training."""
+    dose at the times of a 1-D tensor ``t``, one value per time (``None``: none). ``before``: the first
+    two pieces from an earlier call (they do not depend on the targeted dose), to reuse in training."""
     solver = dict(solver or {})
-    zero = torch.zeros((), dtype=torch.float64)
     s = schedule
     if before is None:
-        first = _segment(system, x0, 0.0, s.clindamycin_until, s.points_per_day,
-                         lambda t: torch.stack([torch.ones_like(zero), zero]), solver)
-        second = _segment(system, first.x[-1], s.clindamycin_until, s.start, s.points_per_day,
-                          lambda t: torch.stack([zero, zero]), solver)
+        first = _segment(system, x0, 0.0, s.clindamycin_until, s.points_per_day, _Dosing(1.0), solver)
+        second = _segment(system, first.x[-1], s.clindamycin_until, s.start, s.points_per_day, _Dosing(0.0), solver)
         before = [first, second]
-    dose = (lambda t: torch.stack([zero, zero])) if targeted is None else \
-        (lambda t: torch.stack([zero, targeted(t).reshape(())]))
-    third = _segment(system, before[1].x[-1], s.start, s.stop, s.points_per_day, dose, solver)
-    fourth = _segment(system, third.x[-1], s.stop, s.end, s.points_per_day, lambda t: torch.stack([zero, zero]), solver)
+    third = _segment(system, before[1].x[-1], s.start, s.stop, s.points_per_day, _Dosing(0.0, targeted), solver)
+    fourth = _segment(system, third.x[-1], s.stop, s.end, s.points_per_day, _Dosing(0.0), solver)
     return before + [third, fourth]
 
 
