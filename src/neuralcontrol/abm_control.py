@@ -37,7 +37,13 @@ def fit_linear_response(counts: torch.Tensor, start: int = 0) -> torch.Tensor:
     x = counts[start:, :, :2].double()
     d = x - x.mean(0, keepdim=True)
     past, future = d[:-1].reshape(-1, 2), d[1:].reshape(-1, 2)
-    return torch.linalg.lstsq(past, future).solution.T.contiguous()
+    # The normal equations of a 2 x 2 problem, by sums and the closed-form inverse: LAPACK's least squares
+    # (MKL) changed its last bits from one run to the next on the same machine.
+    S = (past[:, :, None] * past[:, None, :]).sum(0)  # past^T past
+    C = (past[:, :, None] * future[:, None, :]).sum(0)  # past^T future
+    inverse = torch.stack([torch.stack([S[1, 1], -S[0, 1]]), torch.stack([-S[1, 0], S[0, 0]])])
+    inverse = inverse / (S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0])
+    return (inverse @ C).T.contiguous()
 
 
 @dataclass
