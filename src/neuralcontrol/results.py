@@ -156,15 +156,15 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "predator_prey.free_predators": PaperValue("free run: mean predators over the last 100 of 1000 steps", 1896, "§2.2", 0.05 * 1896, "5 %: the ABM's movement rule is unspecified", reproduction=ROUNDING),
     "predator_prey.free_prey": PaperValue("free run: mean prey over the last 100 of 1000 steps", 4159, "§2.2", 0.05 * 4159, "5 %: the ABM's movement rule is unspecified", reproduction=ROUNDING),
     "predator_prey.J2_best": PaperValue("lowest training loss J2 (printed as J1 in the paper)", 74.09, "§2.2", None, "stochastic loss: set by the section", why_differs="a stochastic loss: the paper's is one realisation, this book's averages 8", reproduction=ROUNDING),
-    "predator_prey.w1": PaperValue("learned w1 (prey removal)", 0.0083, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the movement rule is unstated, and the best w depends on the free steady state, which has 4 % fewer prey here (errata)", reproduction=STEADY_TRAINING),
-    "predator_prey.w2": PaperValue("learned w2 (predator removal)", 0.0047, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit", reproduction=STEADY_TRAINING),
-    "predator_prey.controlled_prey": PaperValue("controlled: mean prey", 4573, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)", reproduction=ROUNDING),
-    "predator_prey.controlled_predators": PaperValue("controlled: mean predators", 956, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)", reproduction=ROUNDING),
-    "predator_prey.test_prey": PaperValue("50 unseen instances: mean prey", 4587, "§2.2", 71, "one standard deviation over instances (paper: ±71)", why_differs="the movement rule is unstated; this model's free steady state has 4 % fewer prey (errata)", reproduction=ROUNDING),
+    "predator_prey.w1": PaperValue("learned w1 (prey removal)", 0.0083, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the movement rule is unstated, and the best w depends on the free steady state, which has fewer prey here (errata)", reproduction=STEADY_TRAINING),
+    "predator_prey.w2": PaperValue("learned w2 (predator removal)", 0.0047, "§2.2", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the movement rule is unstated, and the best w depends on the free steady state, which has fewer prey here (errata)", reproduction=STEADY_TRAINING),
+    "predator_prey.controlled_prey": PaperValue("controlled: mean prey", 4573, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has fewer prey (errata)", reproduction=ROUNDING),
+    "predator_prey.controlled_predators": PaperValue("controlled: mean predators", 956, "§2.2", None, "set by the section", why_differs="the movement rule is unstated; this model's free steady state has fewer prey (errata)", reproduction=ROUNDING),
+    "predator_prey.test_prey": PaperValue("50 unseen instances: mean prey", 4587, "§2.2", 71, "one standard deviation over instances (paper: ±71)", why_differs="the movement rule is unstated; this model's free steady state has fewer prey (errata)", reproduction=ROUNDING),
     "predator_prey.test_predators": PaperValue("50 unseen instances: mean predators", 950, "§2.2", 40, "one standard deviation over instances (paper: ±40)", reproduction=ROUNDING),
     "predator_prey.test_prey_ratio": PaperValue("50 unseen instances: mean prey / free steady state", 4587 / 4159, "§2.2 (4587 / 4159)", 0.022, "2 % of the 1.1 target", reproduction=ROUNDING),
     "predator_prey.test_predators_ratio": PaperValue("50 unseen instances: mean predators / free steady state", 950 / 1896, "§2.2 (950 / 1896)", 0.01, "2 % of the 0.5 target", reproduction=ROUNDING),
-    "predator_prey.grid_w1": PaperValue("grid-search optimum w1", 0.0083, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit", reproduction=EXACT),
+    "predator_prey.grid_w1": PaperValue("grid-search optimum w1", 0.0083, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the grid's arg-min is noisy with 2 realisations per point, on a model with another free steady state", reproduction=EXACT),
     "predator_prey.grid_w2": PaperValue("grid-search optimum w2", 0.0045, "§2.2 (Fonseca et al. 2025)", 0.0005, "half a unit in the paper's 2nd significant digit", why_differs="the grid's arg-min is noisy with 2 realisations per point, on a model with another free steady state", reproduction=EXACT),
     # §2.3 inventory
     "inventory.single_optimal_cost": PaperValue("single sourcing: optimal base-stock cost per period", 10, "§2.3.1", 1e-9, "exact value from the pmf", reproduction=ROUNDING),
@@ -325,9 +325,10 @@ class Results:
         """Write the JSON file (sorted keys, fixed layout, so reruns give identical files).
 
         When ``$NEURALCONTROL_COMPARE`` names a folder of committed results (the notebook gate sets it), the
-        records are then compared with ``<folder>/<notebook>.json`` by :func:`compare_records`; a report goes
-        to ``reproduction/<notebook>.json`` beside the written file, and :class:`ReproductionError` is raised
-        when a value left its reproduction tolerance (bit for bit when ``$NEURALCONTROL_STRICT`` is ``1``).
+        records are then compared with ``<folder>/<notebook>.json`` by
+        :func:`~neuralcontrol.results.compare_records`; a report goes to ``reproduction/<notebook>.json``
+        beside the written file, and :class:`~neuralcontrol.results.ReproductionError` is raised when a value
+        left its reproduction tolerance (bit for bit when ``$NEURALCONTROL_STRICT`` is ``1``).
         """
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.path.write_text(json.dumps(self.records, indent=2, sort_keys=True) + "\n")
@@ -363,8 +364,8 @@ class ReproductionError(AssertionError):
 
 
 def read_records(path: str | os.PathLike) -> list[dict]:
-    """The records of one results file, each checked with :func:`validate_record`; ``ValueError`` naming
-    the file when it is missing, not JSON, or not a list of records."""
+    """The records of one results file, each checked with :func:`~neuralcontrol.validate_record`; a
+    ``ValueError`` naming the file when it is missing, not JSON, or not a list of records."""
     path = Path(path)
     try:
         data = json.loads(path.read_text())
