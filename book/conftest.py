@@ -38,8 +38,8 @@ def pytest_addoption(parser):
 
 def pytest_configure(config):
     strict = config.getoption("reproduction") == "strict"
-    if strict:
-        config.option.nbval_lax = False  # compare every cell's output, as recorded
+    # lax: compare the checked cells only; strict: every cell's output, as recorded
+    config.option.nbval_lax = not strict
     # The kernels nbval starts inherit this environment.
     os.environ["NEURALCONTROL_RESULTS"] = str(GATE / "results")
     os.environ["NEURALCONTROL_COMPARE"] = str(ROOT / "results")

@@ -120,6 +120,10 @@ NOISY_TRAINING = trained(5e-3, "4000 epochs on random paths with integer orders:
 ADAM_MPC = trained(5e-3, "50 Adam steps at the paper's learning rate 0.5 per horizon stop before convergence, where the "
                          "last steps oscillate, and a last-bit change moves where each stops: under other kernels the "
                          "closed loop moved by up to 5e-4, so 5e-3")
+#: An energy at a learning rate found by bisection: a comparison near the target can flip.
+BISECTED = trained(1e-3, "each method's learning rate is bisected to 1e-4 of itself against r(T) >= 0.9999, and "
+                         "another CPU's rounding can flip a comparison near the target; the energy grows like the "
+                         "rate squared, so it may move by 2e-4")
 #: A share of points inside intervals computed from simulated noise.
 COVERAGE = Reproduction(abs=1e-3, reason="a share of points inside intervals: another CPU's normal draws differ in "
                                          "their last bits, which can move a point on an interval's edge to the other "
@@ -189,16 +193,16 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "microbiome.loss_ratio": PaperValue("J6 of the constant dose / J6 of the NODEC", None, "§3.2 (paper: more than 10)", reproduction=STEADY_TRAINING),
     "microbiome.cdif_free_day100": PaperValue("untreated course: C. difficile on day 100", None, "§3.2, Fig. 11 (a)", reproduction=integrated(1e-8)),
     # §3.3 Kuramoto
-    "kuramoto.energy_ratio": PaperValue("E_NODEC / E_AGM, n = 2500 (16 x 16 ELU NODEC, both fixed-step RK4)", 1.0045, "§3.3", 0.02, "2 %: each method stops one gradient step from its own initial control", reproduction=STEADY_TRAINING),
+    "kuramoto.energy_ratio": PaperValue("E_NODEC / E_AGM, n = 2500 (16 x 16 ELU NODEC, both fixed-step RK4)", 1.0045, "§3.3", 0.02, "2 %: each method stops one gradient step from its own initial control", reproduction=BISECTED),
     "kuramoto.order_ratio": PaperValue("r_NODEC(T) / r_AGM(T), n = 2500", 0.9999, "§3.3", 0.001, "1e-3: both reach r(T) = 0.9999 by construction", reproduction=STEADY_TRAINING),
-    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as kuramoto.energy_ratio", why_differs="the reference code's 2-neuron network gives a nearly constant control after one step (errata)", reproduction=STEADY_TRAINING),
+    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as kuramoto.energy_ratio", why_differs="the reference code's 2-neuron network gives a nearly constant control after one step (errata)", reproduction=BISECTED),
     "kuramoto.time_agm": PaperValue("AGM wall time (s), reference set-up (dopri5 unaware of the control's jumps)", 74, "§3.3", None, "machine-dependent", why_differs='wall time on another machine', reproduction=WALL_TIME),
     "kuramoto.time_nodec": PaperValue("NODEC wall time (s), adaptive dopri5", 1.03, "§3.3", None, "machine-dependent", why_differs='wall time on another machine', reproduction=WALL_TIME),
     "kuramoto.time_ratio_reference": PaperValue("wall time AGM (reference set-up) / NODEC (dopri5)", 74 / 1.03, "§3.3 (74 s / 1.03 s)", None, "machine- and set-up-dependent: the section's question", why_differs='the ratio comes from the integrator set-up, not the method (errata)', reproduction=WALL_TIME),
     "kuramoto.time_ratio_matched": PaperValue("wall time AGM / NODEC, both fixed-step RK4 with the same steps", None, "§3.3 (not in the paper)", reproduction=WALL_TIME),
     "kuramoto.evaluations_ratio": PaperValue("forward evaluations per AGM run, reference set-up / fixed-step RK4", None, "§3.3 (not in the paper)", reproduction=Reproduction(rel=1e-3, reason="a ratio of counts of evaluations: another CPU's rounding may accept or reject one adaptive step more, about 1 in 8000")),
     "kuramoto.K_star_ratio": PaperValue("K* of the reference code / K* of the paper's formula, n = 2500", None, "§3.3 (errata)", reproduction=ROUNDING),
-    "kuramoto.periodic_energy_ratio": PaperValue("E_NODEC / E_AGM on the periodic 50 x 50 lattice", 1.0045, "§3.3 (the paper's lattice)", 0.02, "as kuramoto.energy_ratio", reproduction=STEADY_TRAINING),
+    "kuramoto.periodic_energy_ratio": PaperValue("E_NODEC / E_AGM on the periodic 50 x 50 lattice", 1.0045, "§3.3 (the paper's lattice)", 0.02, "as kuramoto.energy_ratio", reproduction=BISECTED),
     "kuramoto.fig12_sync_order": PaperValue("Fig. 12 (c): r(T) of the NODEC trained on J8, n = 1024", None, "§3.3, Fig. 12 (c, f)", reproduction=STEADY_TRAINING),
     "kuramoto.fig12_free_order": PaperValue("Fig. 12 (a): r(T) without control (u = 1), n = 1024", None, "§3.3, Fig. 12 (a, d)", reproduction=integrated(1e-7)),
     "kuramoto.fig12_two_phase_ratio": PaperValue("Fig. 12 (b): J9 without control / J9 of the NODEC trained on J9", None, "§3.3, Fig. 12 (b, e)", reproduction=STEADY_TRAINING),
@@ -302,7 +306,6 @@ class Results:
             "status": status_of(ref.paper, value, ref.tolerance),
             "where": ref.where,
             "tolerance_reason": ref.tolerance_reason,
-            "reproduction": ref.reproduction.describe(),
             "note": note,
             "notebook": self.notebook,
         }
