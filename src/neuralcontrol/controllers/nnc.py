@@ -106,11 +106,15 @@ class NNC(nn.Module):
                 shape = None if x is None else tuple(getattr(x, "shape", ()))
                 raise ValueError(f"x must have shape (batch, {self.n_states}) for a closed-loop NNC, got {shape}")
             return self.output(self.net(x / self.state_scale))
-        param = next(self.net.parameters())
         batch = 1 if x is None else x.shape[0]
+        u = self._open_loop(k)
+        return u.expand(batch, self.n_controls) if u.shape[0] == 1 else u
+
+    def _open_loop(self, k) -> torch.Tensor:
+        """``u`` at the steps or times ``k`` (a number or a 1-D tensor), ``(len(k), m)``."""
+        param = next(self.net.parameters())
         k = torch.as_tensor(k, dtype=param.dtype, device=param.device).reshape(-1, 1)
-        u = self.output(self.net((k - self.time_offset) / self.time_scale))
-        return u.expand(batch, self.n_controls) if k.shape[0] == 1 else u
+        return self.output(self.net((k - self.time_offset) / self.time_scale))
 
     def trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         """The control along a whole solution in one evaluation: times ``t`` ``(T,)`` and states ``x``
@@ -118,10 +122,7 @@ class NNC(nn.Module):
         T, batch = x.shape[0], x.shape[1]
         if self.closed_loop:
             return self.forward(t, x.reshape(T * batch, -1)).reshape(T, batch, self.n_controls)
-        param = next(self.net.parameters())
-        k = torch.as_tensor(t, dtype=param.dtype, device=param.device).reshape(-1, 1)
-        u = self.output(self.net((k - self.time_offset) / self.time_scale))
-        return u[:, None, :].expand(T, batch, self.n_controls)
+        return self._open_loop(t)[:, None, :].expand(T, batch, self.n_controls)
 
     def schedule(self, T: int) -> torch.Tensor:
         """Open loop only: the whole control sequence ``u_0, ..., u_{T-1}`` as ``(T, m)``."""
