@@ -66,6 +66,9 @@ def test_nbval_is_steered_by_cell_tags_not_by_comments_a_reader_sees():
             tags = {t for t in cell.metadata.get("tags", []) if t.startswith("nbval")}
             assert tags <= known, f"{path.name}: unknown nbval tags {sorted(tags - known)}"
             assert len(tags) <= 1, f"{path.name}: conflicting nbval tags {sorted(tags)}"
+            if "nbval-check-output" in tags:
+                # a glue record is a float at full precision: not text that every CPU prints alike
+                assert "glue(" not in cell.source, f"{path.name}: a checked cell glues {cell.source[:60]!r}"
 
 
 def test_no_cell_hides_its_output_with_a_semicolon():

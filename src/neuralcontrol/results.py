@@ -109,21 +109,21 @@ def trained(rel: float, reason: str, abs: float = 0.0) -> Reproduction:
 
 
 #: Gradient descent on a deterministic loss: a last-bit change of a gradient stays small along the path.
-STEADY_TRAINING = trained(1e-6, "gradient descent on a deterministic loss: another CPU's last-bit changes stay "
-                                "last-bit changes along the training path (at most 2e-9 of the value under generic, AVX2 "
-                                "and AVX-512 kernels); 1e-6 leaves room and still catches any change of method or setting")
+STEADY_TRAINING = trained(1e-6, "gradient descent on a deterministic loss: another CPU's last-bit changes stay small "
+                                "along the training path (at most 5e-8 of the value, an AMD CPU's AVX2 kernels against "
+                                "this book's AVX-512 ones); 1e-6 leaves room and still catches a changed setting")
 #: Training on random demand paths with integer orders, the kept policy chosen among 400 validations.
 NOISY_TRAINING = trained(5e-3, "4000 epochs on random paths with integer orders: another CPU's rounding sends training "
-                               "along another path, and the kept policy (the best of 400 exactly validated ones) can be "
-                               "another; under other kernels it moved by up to 2e-3, so 5e-3 (0.12)")
+                               "along another path, and the kept policy (the best of 400 validated ones) can be another; "
+                               "under generic, AVX2 and an AMD CPU's kernels it moved by up to 1.7e-3, so 5e-3")
 #: MPC whose horizon problems Adam does not solve to convergence.
-ADAM_MPC = trained(5e-3, "50 Adam steps at the paper's learning rate 0.5 per horizon stop before convergence, where the "
-                         "last steps oscillate, and a last-bit change moves where each stops: under other kernels the "
-                         "closed loop moved by up to 5e-4, so 5e-3")
+ADAM_MPC = trained(1e-2, "50 Adam steps at the paper's learning rate 0.5 per horizon stop before convergence, where "
+                         "the last steps oscillate, and a last-bit change moves where each stops: under generic, AVX2 "
+                         "and an AMD CPU's kernels the closed loop moved by up to 2.1e-3, so 1e-2")
 #: An energy at a learning rate found by bisection: a comparison near the target can flip.
 BISECTED = trained(1e-3, "each method's learning rate is bisected to 1e-4 of itself against r(T) >= 0.9999, and "
                          "another CPU's rounding can flip a comparison near the target; the energy grows like the "
-                         "rate squared, so it may move by 2e-4")
+                         "rate squared, so it may move by 2e-4 (seen: 9e-7)")
 #: A share of points inside intervals computed from simulated noise.
 COVERAGE = Reproduction(abs=1e-3, reason="a share of points inside intervals: another CPU's normal draws differ in "
                                          "their last bits, which can move a point on an interval's edge to the other "
