@@ -75,10 +75,11 @@ def test_strict_mode_compares_every_output_as_text(tmp_path):
     assert gate(folder, "--reproduction=strict").returncode != 0
 
 
-def test_a_section_notebook_passes_the_gate_under_generic_kernels():
+def test_a_section_notebook_passes_the_gate_under_generic_kernels(tmp_path):
     # What another CPU computes, on the page that uses the public API alone: every checked output and every
-    # assert hold under torch's generic (non-SIMD) kernels.
-    env = {**os.environ, "ATEN_CPU_CAPABILITY": "default", "OMP_NUM_THREADS": "1"}
+    # assert hold under torch's generic (non-SIMD) kernels. Its figures go elsewhere than the gate's own run.
+    env = {**os.environ, "ATEN_CPU_CAPABILITY": "default", "OMP_NUM_THREADS": "1",
+           "NEURALCONTROL_FIGURES": str(tmp_path / "figures")}
     run = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "-o", "addopts=", "--nbval-lax",
                           "--nbval-current-env", "book/own_system.ipynb"],
                          cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)

@@ -83,6 +83,26 @@ def test_no_cell_hides_its_output_with_a_semicolon():
                 assert not lines[-1].rstrip().endswith(";"), f"{path.name}: {lines[-1]!r}"
 
 
+def test_a_checked_cell_has_the_value_of_its_last_expression_on_record():
+    # Jupyter shows the value of a cell's last bare expression; nbval fails a checked cell whose committed
+    # outputs lack it (a cell edited after it was executed). Calls that return None show nothing.
+    import ast
+
+    import nbformat
+
+    returns_none = {"print", "plt.show", "display"}
+    for path in (ROOT / "book").glob("*.ipynb"):
+        for cell in nbformat.read(path, as_version=4).cells:
+            if "nbval-check-output" not in cell.metadata.get("tags", []):
+                continue
+            body = ast.parse(cell.source).body
+            last = body[-1] if body else None
+            shows = isinstance(last, ast.Expr) and not (
+                isinstance(last.value, ast.Call) and ast.unparse(last.value.func) in returns_none)
+            on_record = any(o.output_type == "execute_result" for o in cell.outputs)
+            assert shows == on_record, f"{path.name}: {cell.source[-80:]!r}"
+
+
 def test_every_figure_has_a_label_and_a_caption_that_names_its_paper_figure():
     import nbformat
 
