@@ -116,3 +116,66 @@ def test_validation_picks_the_best_validated_model():
     assert [e for e, _ in result.validation] == [0, 2, 4, 6, 8, 10]
     assert result.best_epoch == 4 and float(result.best_model.weight.detach()) == pytest.approx(1.4)
     assert result.best_loss == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_checkpoint_loads_as_weights_only(tmp_path):
+    # nothing in it needs pickled code, so torch's weights-only loader (which runs no code) reads it
+    path = tmp_path / "run.pt"
+    nc.train(make_model(), quadratic_loss, epochs=3, lr=0.05, seed=0, checkpoint=path, progress=False)
+    state = torch.load(path, weights_only=True)
+    assert state["format"] == nc.training.CHECKPOINT_FORMAT and state["epoch"] == 3
+
+
+@pytest.mark.parametrize("content", [b"not a checkpoint at all", b""])
+def test_a_damaged_checkpoint_is_named_not_unpickled(tmp_path, content):
+    path = tmp_path / "run.pt"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=r"run\.pt.* is not a neuralcontrol checkpoint"):
+        nc.train(make_model(), quadratic_loss, epochs=3, lr=0.05, checkpoint=path, progress=False)
+
+
+def test_a_foreign_checkpoint_is_refused(tmp_path):
+    path = tmp_path / "weights.pt"
+    torch.save(make_model().state_dict(), path)  # loads as weights, but is no training checkpoint
+    with pytest.raises(ValueError, match="weights.pt.* is not a neuralcontrol checkpoint"):
+        nc.train(make_model(), quadratic_loss, epochs=3, lr=0.05, checkpoint=path, progress=False)
+
+
+def test_a_checkpoint_that_executes_code_on_load_is_refused(tmp_path, capsys):
+    import pickle
+
+    class Payload:
+        def __reduce__(self):
+            return (print, ("this ran on load",))
+
+    path = tmp_path / "evil.pt"
+    path.write_bytes(pickle.dumps({"format": nc.training.CHECKPOINT_FORMAT, "x": Payload()}, protocol=2))
+    with pytest.raises(ValueError, match="evil.pt.* is not a neuralcontrol checkpoint"):
+        nc.load_checkpoint(path)
+    assert "this ran on load" not in capsys.readouterr().out
+
+
+def test_an_unwritable_checkpoint_path_fails_before_training(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    calls = []
+
+    def counting_loss(model, epoch):
+        calls.append(epoch)
+        return quadratic_loss(model, epoch)
+
+    with pytest.raises(ValueError, match="a_file"):
+        nc.train(make_model(), counting_loss, epochs=3, lr=0.05, checkpoint=blocker / "run.pt", progress=False)
+    with pytest.raises(ValueError, match="is a directory"):
+        nc.train(make_model(), counting_loss, epochs=3, lr=0.05, checkpoint=tmp_path, progress=False)
+    assert calls == []
+
+
+@pytest.mark.parametrize("changed, setting", [({"lr": 0.1}, "lr"), ({"optimizer": "sgd"}, "optimizer"),
+                                              ({"optimizer_kwargs": {"weight_decay": 1e-3}}, "optimizer_kwargs")])
+def test_resuming_with_another_setting_names_it(tmp_path, changed, setting):
+    path = tmp_path / "run.pt"
+    nc.train(make_model(), quadratic_loss, epochs=3, lr=0.05, seed=0, checkpoint=path, progress=False)
+    args = {"epochs": 6, "lr": 0.05, **changed}
+    with pytest.raises(ValueError, match=f"written with {setting}="):
+        nc.train(make_model(), quadratic_loss, seed=0, checkpoint=path, progress=False, **args)

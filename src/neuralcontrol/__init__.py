@@ -72,7 +72,7 @@ from .dynamics import (
 )
 from .plotting import COLORS, save_figure, use_book_style
 from .results import PAPER_VALUES, Results, load_results, project_root, status_of, validate_record
-from .training import TrainResult, default_device, seed_everything, train, trajectory_loss
+from .training import TrainResult, default_device, load_checkpoint, seed_everything, train, trajectory_loss
 
 __version__ = "0.1.0"
 
@@ -93,7 +93,7 @@ __all__ = [
     "BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",
     "DualSourcingMDP", "DPResult", "PolicyEvaluation", "solve_average_cost", "evaluate_policy",
     "dual_sourcing_mdp", "state_policy",
-    "train", "trajectory_loss", "TrainResult", "seed_everything", "default_device",
+    "train", "trajectory_loss", "TrainResult", "seed_everything", "default_device", "load_checkpoint",
     "use_book_style", "save_figure", "COLORS",
     "PAPER_VALUES", "Results", "load_results", "project_root", "status_of", "validate_record",
 ]

@@ -26,7 +26,7 @@ from .controllers.nnc import NNC
 from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
 
-__all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device"]
+__all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device", "load_checkpoint"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -45,7 +45,10 @@ def seed_everything(seed: int) -> None:
 
 
 def _rng_state() -> dict:
-    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    # plain data only (tuples, ints, tensors), so that a checkpoint loads with weights_only=True
+    kind, keys, pos, has_gauss, gauss = np.random.get_state()
+    state = {"python": random.getstate(), "torch": torch.get_rng_state(),
+             "numpy": (kind, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(gauss))}
     if torch.cuda.is_available():
         state["cuda"] = torch.cuda.get_rng_state_all()
     return state
@@ -53,10 +56,43 @@ def _rng_state() -> dict:
 
 def _set_rng_state(state: dict) -> None:
     random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
+    kind, keys, pos, has_gauss, gauss = state["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, gauss))
     torch.set_rng_state(state["torch"])
     if "cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["cuda"])
+
+
+#: Marks a file written by :func:`train`; a file without it is not resumed from.
+CHECKPOINT_FORMAT = "neuralcontrol.train checkpoint 1"
+_CHECKPOINT_KEYS = {"format", "settings", "epoch", "model", "optimizer", "schedule", "history", "validation",
+                    "best_loss", "best_epoch", "best_model", "rng"}
+
+
+def load_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
+    """A checkpoint written by :func:`train`, loaded with ``weights_only=True`` (a file from elsewhere cannot
+    run code). A damaged or foreign file raises ``ValueError`` naming it."""
+    path = Path(path)
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as error:  # torch raises UnpicklingError, RuntimeError, EOFError, OSError ... by cause
+        raise ValueError(f"checkpoint {str(path)!r} is not a neuralcontrol checkpoint "
+                         f"(it does not load as weights: {type(error).__name__}: {str(error)[:200]})") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT or not _CHECKPOINT_KEYS <= set(state):
+        raise ValueError(f"checkpoint {str(path)!r} is not a neuralcontrol checkpoint (it lacks the fields "
+                         f"neuralcontrol.train writes); delete it or pass another path")
+    return state
+
+
+def _check_writable(path: Path) -> None:
+    """Fail before training, naming the path, when the checkpoint could not be saved."""
+    if path.is_dir():
+        raise ValueError(f"checkpoint {str(path)!r} is a directory; give a file name")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"checkpoint {str(path)!r} cannot be written: {str(parent)!r} is not a writable directory")
 
 
 def _clone_state(model: nn.Module) -> dict:
@@ -137,7 +173,17 @@ def train(
     if optimizer.lower() not in OPTIMIZERS:
         raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)}, got {optimizer!r}")
     path = Path(checkpoint) if checkpoint is not None else None
+    if path is not None:
+        _check_writable(path)
     resuming = path is not None and path.exists()
+    saved = load_checkpoint(path, map_location="cpu") if resuming else None
+    settings = {"optimizer": optimizer.lower(), "lr": lr, "optimizer_kwargs": dict(optimizer_kwargs or {}),
+                "lr_lambda": lr_lambda is not None, "validate": validate is not None}
+    if saved is not None:
+        for name, value in settings.items():
+            if saved["settings"].get(name) != value:
+                raise ValueError(f"checkpoint {str(path)!r} was written with {name}={saved['settings'].get(name)!r}, "
+                                 f"this run has {name}={value!r}; resume with the same setting or use a new checkpoint")
     if seed is not None:
         seed = check_nonnegative_int(seed, "seed")
     if not isinstance(model, nn.Module):
@@ -163,7 +209,7 @@ def train(
     best_loss, best_epoch, best_state = math.inf, -1, _clone_state(model)
     start, resumed_from = 0, None
     if resuming:
-        state = torch.load(path, map_location=next(model.parameters()).device, weights_only=False)
+        state = saved
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         if schedule is not None:
@@ -181,7 +227,7 @@ def train(
             return
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(path.suffix + ".tmp")
-        torch.save({"epoch": epoch, "model": model.state_dict(), "optimizer": opt.state_dict(),
+        torch.save({"format": CHECKPOINT_FORMAT, "settings": settings, "epoch": epoch, "model": model.state_dict(), "optimizer": opt.state_dict(),
                     "schedule": None if schedule is None else schedule.state_dict(),
                     "history": history, "validation": validation,
                     "best_loss": best_loss, "best_epoch": best_epoch,
