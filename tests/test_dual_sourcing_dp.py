@@ -1,10 +1,12 @@
 """The dual-sourcing DP against the paper's value, brute force, hand computations and simulation."""
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
 
+import neuralcontrol as nc
 from neuralcontrol.baselines.dual_sourcing_dp import DualSourcingMDP, evaluate_policy, solve_average_cost
 
 PAPER = dict(holding_cost=5.0, shortage_cost=495.0, regular_order_cost=0.0, expedited_order_cost=20.0,
@@ -122,7 +124,9 @@ def test_matches_brute_force(l_r, l_e, lo, hi):
                           max_order=1, inventory_min=lo, inventory_max=hi)
     best = _brute_force(mdp)
     assert np.ptp(best) < 1e-10  # the optimal gain is the same from every start (rounding only)
-    res = solve_average_cost(mdp)
+    with warnings.catch_warnings():  # the brute force solves the same truncated problem: the caps bind in both
+        warnings.simplefilter("ignore", UserWarning)
+        res = solve_average_cost(mdp)
     assert abs(res.average_cost - best[0]) < 1e-8  # span < 1e-9 and the squaring is exact to ~1e-13
     assert abs(evaluate_policy(mdp, res.policy).average_cost - best[0]) < 1e-8  # greedy is tol-optimal
 
@@ -218,3 +222,15 @@ def test_bad_solver_and_policy_arguments_raise():
         evaluate_policy(mdp, lambda I, R, E: (np.zeros_like(I), np.full(I.shape, 0.5)))
     with pytest.raises(ValueError, match="max_order"):
         evaluate_policy(mdp, lambda I, R, E: (np.full_like(I, 99), np.zeros_like(I)))
+
+
+def test_a_binding_order_cap_is_reported_and_warned():
+    # The paper's instance with orders capped at 2: the policy orders the cap 80 % of the time and g* rises
+    # from 23.0714 to 23.4, the capped problem's optimum; that must not pass unnoticed.
+    paper = nc.dual_sourcing_mdp(nc.DualSourcing(), nc.DiscreteDemand.uniform(0, 4))
+    assert solve_average_cost(paper).order_cap_mass == 0.0
+    capped = nc.dual_sourcing_mdp(nc.DualSourcing(), nc.DiscreteDemand.uniform(0, 4), max_order=2)
+    with pytest.warns(UserWarning, match="orders max_order=2 with stationary probability 0.8"):
+        res = solve_average_cost(capped)
+    assert res.order_cap_mass == pytest.approx(0.8, abs=1e-9)  # stationary solve residual < 1e-9
+    assert res.average_cost > solve_average_cost(paper).average_cost + 0.3

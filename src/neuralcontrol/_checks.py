@@ -19,6 +19,7 @@ __all__ = [
     "check_bounds",
     "check_finite",
     "check_state",
+    "check_device",
 ]
 
 
@@ -78,9 +79,11 @@ def check_finite(tensor: torch.Tensor, name: str) -> torch.Tensor:
 
 
 def check_state(x: torch.Tensor, n: int, name: str = "x0") -> torch.Tensor:
-    """Check a batch of states: a finite tensor of shape ``(batch, n)``."""
+    """Check a batch of states: a finite real floating-point tensor of shape ``(batch, n)``."""
     if not torch.is_tensor(x):
         raise ValueError(f"{name} must be a torch.Tensor of shape (batch, {n}), got {type(x).__name__}")
+    if not x.dtype.is_floating_point:
+        raise ValueError(f"{name} must be a real floating-point tensor, got dtype {x.dtype}")
     if x.dim() != 2 or x.shape[1] != n:
         raise ValueError(f"{name} must have shape (batch, {n}), got {tuple(x.shape)}")
     return check_finite(x, name)
@@ -95,3 +98,22 @@ def check_hidden_sizes(hidden: Sequence[int], name: str = "hidden") -> tuple[int
     for i, size in enumerate(sizes):
         check_positive_int(size, f"{name}[{i}]")
     return tuple(int(s) for s in sizes)
+
+
+def check_device(device, name: str = "device"):
+    """Return ``device`` as a ``torch.device`` (``None`` stays ``None``), or raise when torch does not know
+    it or this machine does not have it (``"gpu"``, ``"cuda:7"`` on a one-GPU machine, CUDA without a GPU)."""
+    if device is None:
+        return None
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ValueError(f"{name} must be a torch device such as 'cpu', 'cuda' or 'cuda:0', got {device!r}") from None
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(f"{name}={device!r}: this machine has no CUDA GPU that torch can use; use 'cpu'")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ValueError(f"{name}={device!r}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    elif dev.type == "mps" and not torch.backends.mps.is_available():
+        raise ValueError(f"{name}={device!r}: MPS is not available on this machine; use 'cpu'")
+    return dev

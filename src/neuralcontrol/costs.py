@@ -49,16 +49,25 @@ class FiniteHorizonCost:
                 f"x of shape {tuple(x.shape)} does not match u of shape {tuple(u.shape)}: "
                 "need x.shape[0] == u.shape[0] + 1 and the same batch size"
             )
-        J = x.new_zeros(x.shape[1])
+        batch = x.shape[1]
+        J = x.new_zeros(batch)
         if self.running is not None and self.vectorized:
             k = torch.arange(T, device=x.device).reshape(T, 1)
-            J = J + self.running(x[:-1], u, k).sum(dim=0)
+            J = J + _checked(self.running(x[:-1], u, k), (T, batch), "running (vectorized)").sum(dim=0)
         elif self.running is not None:
             for k in range(T):
-                J = J + self.running(x[k], u[k], k)
+                J = J + _checked(self.running(x[k], u[k], k), (batch,), "running")
         if self.terminal is not None:
-            J = J + self.terminal(x[T])
+            J = J + _checked(self.terminal(x[T]), (batch,), "terminal")
         return J
+
+
+def _checked(value: torch.Tensor, shape: tuple, name: str) -> torch.Tensor:
+    # a (batch, 1) cost would broadcast against (batch,) into a (batch, batch) J without a word
+    if not torch.is_tensor(value) or tuple(value.shape) != shape:
+        got = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
+        raise ValueError(f"{name} cost must return shape {shape}, got {got}")
+    return value
 
 
 class ContinuousCost:

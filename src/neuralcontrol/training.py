@@ -21,7 +21,7 @@ import torch
 from torch import nn
 from tqdm import tqdm  # the plain bar: tqdm.auto warns on stderr in notebooks without ipywidgets
 
-from ._checks import check_nonnegative_int, check_positive, check_positive_int, check_state
+from ._checks import check_device, check_nonnegative_int, check_positive, check_positive_int, check_state
 from .controllers.nnc import NNC
 from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
@@ -170,6 +170,7 @@ def train(
     lr = check_positive(lr, "lr")
     checkpoint_every = check_positive_int(checkpoint_every, "checkpoint_every")
     validate_every = check_positive_int(validate_every, "validate_every")
+    device = check_device(device)
     if optimizer.lower() not in OPTIMIZERS:
         raise ValueError(f"optimizer must be one of {sorted(OPTIMIZERS)}, got {optimizer!r}")
     path = Path(checkpoint) if checkpoint is not None else None

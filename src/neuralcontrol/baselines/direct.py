@@ -51,6 +51,11 @@ def direct_optimum(
     if x0.shape[0] != 1:
         raise ValueError(f"x0 must hold one state, shape (1, {system.n_states}), got {tuple(x0.shape)}")
     max_iter = check_positive_int(max_iter, "max_iter")
+    if u_init is None and not (np.isfinite(lower) and np.isfinite(upper)):
+        raise ValueError(f"u_init: give a starting control when a bound is infinite (lower={lower}, upper={upper}); "
+                         "the default start is the box's midpoint")
+    if u_init is not None and not (np.isfinite(u_init) and lower <= u_init <= upper):
+        raise ValueError(f"u_init must be a finite number in [{lower}, {upper}], got {u_init!r}")
     m = system.n_controls
     sign = -1.0 if maximize else 1.0
 

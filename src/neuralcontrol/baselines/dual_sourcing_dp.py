@@ -26,6 +26,7 @@ that a period's transition is clipped: when it is 0 the truncation does not touc
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from numbers import Integral
 from typing import Callable
@@ -197,7 +198,9 @@ class DPResult:
     ``average_cost`` is their midpoint; ``wall_time`` in seconds; ``n_states`` counts reduced states.
     ``policy`` is greedy for ``relative_values`` (shape ``(nx, npipe)``); ``policy_cost`` is its exact
     average cost from ``x = 0``, empty pipelines (it lies in ``[g*, upper_bound]``), and
-    ``boundary_mass`` the stationary probability that its transitions are clipped."""
+    ``boundary_mass`` the stationary probability that its transitions are clipped, ``order_cap_mass`` that it
+    orders ``max_order`` (either source): where that is positive the cap may bind and ``g*`` is the optimum
+    of the capped problem only."""
 
     average_cost: float
     lower_bound: float
@@ -211,6 +214,7 @@ class DPResult:
     policy_cost: float
     boundary_mass: float
     relative_values: np.ndarray
+    order_cap_mass: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -319,6 +323,10 @@ def _check_residual(pi: np.ndarray, P: sp.csr_matrix, tol: float) -> None:
         raise RuntimeError(f"stationary equations solved only to residual {residual:.3e} > tol={tol:.1e}")
 
 
+#: A stationary probability above this (the stationary solve's residual scale) means a truncation is reached.
+_BINDING_MASS = 1e-9
+
+
 def solve_average_cost(mdp: DualSourcingMDP, *, tol: float = 1e-9, max_iter: int = 100_000,
                        aperiodicity: float = 0.5, max_states: int = 1_000_000) -> DPResult:
     """Relative value iteration for ``g*`` on the reduced state ``(x, r, e)`` (module docstring).
@@ -367,11 +375,18 @@ def solve_average_cost(mdp: DualSourcingMDP, *, tol: float = 1e-9, max_iter: int
     x = np.arange(mdp.inventory_min, mdp.inventory_max + 1)[:, None]
     cost = (mdp.regular_order_cost * q_r + mdp.expedited_order_cost * q_e
             + mdp.expected_period_cost(x + (q_e if l_e == 0 else 0)))
+    at_cap = float(pi @ ((q_r == mdp.max_order) | (q_e == mdp.max_order)).ravel())
+    boundary_mass = float(pi @ (clipped @ mdp.pmf).ravel())
+    for mass, what, fix in ((at_cap, f"orders max_order={mdp.max_order}", "raise max_order"),
+                            (boundary_mass, "clips the inventory at its grid's ends", "widen inventory_min/max")):
+        if mass > _BINDING_MASS:
+            warnings.warn(f"solve_average_cost: the optimal policy {what} with stationary probability {mass:.3g}; "
+                          f"the truncation may bind, so g* is that of the truncated problem ({fix})", stacklevel=2)
     return DPResult(average_cost=(lower + upper) / 2, lower_bound=lower, upper_bound=upper,
                     span=upper - lower, iterations=iteration, converged=upper - lower < tol,
                     wall_time=time.perf_counter() - t0, n_states=n_states,
                     policy=DualSourcingPolicy(mdp, q_r, q_e), policy_cost=float(pi @ cost.ravel()),
-                    boundary_mass=float(pi @ (clipped @ mdp.pmf).ravel()), relative_values=V)
+                    boundary_mass=boundary_mass, relative_values=V, order_cap_mass=at_cap)
 
 
 def _orders(policy: PolicyFn, I, R, E, max_order: int) -> tuple[np.ndarray, np.ndarray]:

@@ -16,7 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 import torch
 
-from .._checks import check_nonnegative_int, check_positive_int
+from .._checks import check_device, check_nonnegative_int, check_positive_int
 from ..controllers.inventory_policies import CappedDualIndexPolicy
 from ..dynamics.base import rollout
 from ..dynamics.inventory import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period
@@ -133,6 +133,7 @@ def cdi_grid_search(
         raise ValueError(f"warmup ({warmup}) must be smaller than periods ({periods})")
     trajectories = check_positive_int(trajectories, "trajectories")
     chunk = check_positive_int(chunk, "chunk")
+    device = check_device(device)
     grid = np.array(list(itertools.product(expedited_levels, regular_levels, regular_caps)), dtype=np.int64)
     if grid.size == 0:
         raise ValueError("expedited_levels, regular_levels and regular_caps must each be non-empty")

@@ -16,7 +16,7 @@ from typing import Callable, Optional
 import torch
 from torch import nn
 
-from .._checks import check_state
+from .._checks import check_positive, check_state
 
 __all__ = ["ControlledVectorField", "ClosedLoop", "Solution", "solve", "check_time_grid"]
 
@@ -49,6 +49,10 @@ class ClosedLoop(nn.Module):
         u = self.controller(t, x)
         if u.dim() == 1:
             u = u.reshape(-1, self.system.n_controls)
+        if u.dim() != 2 or u.shape[0] not in (1, x.shape[0]) or u.shape[1] != self.system.n_controls:
+            raise ValueError(f"controller: returned a control of shape {tuple(u.shape)} for a state batch of "
+                             f"{x.shape[0]}; it must return (batch, {self.system.n_controls}) with the batch of x0, or "
+                             f"(1, {self.system.n_controls}) for one control shared by the batch")
         return u.expand(x.shape[0], self.system.n_controls)
 
     def forward(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -109,6 +113,7 @@ def solve(
 
     x0 = check_state(x0, system.n_states, "x0")
     t = check_time_grid(t).to(dtype=x0.dtype, device=x0.device)
+    rtol, atol = check_positive(rtol, "rtol"), check_positive(atol, "atol")
     loop = ClosedLoop(system, controller)
     integrate = odeint_adjoint if adjoint else odeint
     kwargs = dict(method=method, rtol=rtol, atol=atol, options=options)

@@ -24,7 +24,7 @@ from typing import Optional
 import numpy as np
 import torch
 
-from .._checks import check_nonnegative, check_nonnegative_int, check_positive_int
+from .._checks import check_device, check_nonnegative, check_nonnegative_int, check_positive_int
 from ..costs import FiniteHorizonCost
 from .base import DiscreteTimeSystem
 
@@ -89,6 +89,7 @@ class DiscreteDemand:
     def sample(self, shape: tuple[int, ...], generator: Optional[torch.Generator] = None,
                dtype: torch.dtype = torch.float32, device=None) -> torch.Tensor:
         """Independent draws of the given shape (inverse-CDF sampling, so one uniform per draw)."""
+        device = check_device(device)
         cdf = torch.tensor(np.cumsum(self.pmf), dtype=torch.float64, device=device)
         cdf[-1] = 1.0
         uniform = torch.rand(shape, generator=generator, dtype=torch.float64, device=device)

@@ -45,7 +45,7 @@ from typing import Optional
 
 import torch
 
-from .._checks import check_nonnegative, check_nonnegative_int, check_positive_int
+from .._checks import check_device, check_nonnegative, check_nonnegative_int, check_positive_int
 
 __all__ = ["PredatorPreyABM", "ABMState"]
 
@@ -189,7 +189,7 @@ class PredatorPreyABM:
         self.drift = check_nonnegative(drift, "drift")
         if self.drift >= (1.0 if walk == "heading" else 0.5 + 1e-12):
             raise ValueError(f"drift must be below 1 (heading walk) or at most 0.5 (lattice walk), got {drift!r}")
-        self.device = torch.device(device) if device is not None else torch.device("cpu")
+        self.device = check_device(device) or torch.device("cpu")
         # NetLogo's turn: random 50 - random 50 degrees, drawn as one integer in 0..2499.
         self._turns = torch.arange(2500, device=self.device)
         self._turns = (self._turns // 50 - self._turns % 50).to(torch.float32)
