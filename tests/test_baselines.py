@@ -19,7 +19,7 @@ f64 = torch.float64
 )
 def test_sweep_agrees_with_direct_optimum(x0, r, a, gamma, c, T):
     system = nc.BevertonHolt(r=r, a=a)
-    sweep = nc.beverton_holt_sweep(system, x0, T, gamma, c)
+    sweep = nc.beverton_holt_sweep(system, x0, T, gamma=gamma, c=c)
     direct = nc.direct_optimum(system, nc.harvest_benefit(system, gamma, c), torch.tensor([[x0]], dtype=f64), T,
                                maximize=True)
     assert sweep.converged
@@ -31,7 +31,7 @@ def test_sweep_agrees_with_direct_optimum(x0, r, a, gamma, c, T):
 
 def test_sweep_satisfies_the_paper_equations_at_convergence():
     system = nc.BevertonHolt(1.5, 0.1)
-    s = nc.beverton_holt_sweep(system, 1.0, 10, 1.0, 10.0)
+    s = nc.beverton_holt_sweep(system, 1.0, 10, gamma=1.0, c=10.0)
     g = system.recruitment(s.x[:-1])
     dg = system.recruitment_derivative(s.x[:-1])
     u_pmp = torch.clamp((1.0 + s.lam) * g / (2 * 10.0), 0, 1)  # Eq. (bh_uk), gamma = 1
@@ -94,3 +94,19 @@ def test_direct_optimum_rejects_bad_input():
         nc.direct_optimum(system, cost, torch.ones(2, 1), 5)
     with pytest.raises(ValueError, match="T"):
         nc.direct_optimum(system, cost, torch.ones(1, 1), -1)
+
+
+def test_the_best_constant_control_is_a_floor_under_the_direct_optimum():
+    system = nc.BevertonHolt()
+    cost = nc.harvest_benefit(system)
+    u, J = nc.best_constant_control(system, cost, torch.ones(1, 1, dtype=torch.float64), 10, maximize=True)
+    x, us = nc.rollout(system, torch.ones(1, 1, dtype=torch.float64), 10, u=torch.full((10, 1, 1), u, dtype=torch.float64))
+    assert J == pytest.approx(float(cost(x, us)), rel=1e-15) and 0 <= u <= 1
+    direct = nc.direct_optimum(system, cost, torch.ones(1, 1), 10, maximize=True)
+    assert J <= direct.J + 1e-12
+    for other in (max(u - 1e-3, 0.0), min(u + 1e-3, 1.0)):  # a maximum of J over constants
+        x, us = nc.rollout(system, torch.ones(1, 1, dtype=torch.float64), 10,
+                           u=torch.full((10, 1, 1), other, dtype=torch.float64))
+        assert float(cost(x, us)) <= J + 1e-12
+    with pytest.raises(ValueError, match="finite"):
+        nc.best_constant_control(system, cost, torch.ones(1, 1), 10, upper=math.inf)

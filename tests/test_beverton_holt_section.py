@@ -8,16 +8,16 @@ from neuralcontrol.sections import beverton_holt as bh
 
 def test_nnc_comes_close_to_the_optimum_and_never_beats_it():
     setup = bh.Setup()
-    J_star = nc.beverton_holt_sweep(setup.system, setup.x0, setup.T, setup.gamma, setup.c).J
-    fit = bh.fit_nnc(setup, bh.NNCConfig(epochs=1500), seed=0)
+    J_star = nc.beverton_holt_sweep(setup.system, setup.x0, setup.T, gamma=setup.gamma, c=setup.c).J
+    fit = bh.train_nnc(setup, bh.NNCConfig(epochs=1500), seed=0)
     J_nnc = -fit.best_loss
     assert J_nnc <= J_star + 1e-12  # above the optimum would be a bug in the cost or the rollout
-    assert J_nnc >= 0.99 * J_star  # the 1% bound, reached well within 1500 epochs
+    assert J_nnc >= 0.99 * J_star  # within 1 % of the optimum, reached well within 1500 epochs
 
 
 def test_best_constant_harvest_is_below_the_optimum():
     setup = bh.Setup()
-    J_star = nc.beverton_holt_sweep(setup.system, setup.x0, setup.T, setup.gamma, setup.c).J
+    J_star = nc.beverton_holt_sweep(setup.system, setup.x0, setup.T, gamma=setup.gamma, c=setup.c).J
     J_const = bh.best_constant_harvest(setup)
     assert 0 < J_const < J_star
 

@@ -105,3 +105,14 @@ def test_bad_input_raises_value_error():
         weighted_conformal_quantile(np.arange(3.0), np.ones(4), 0.1)
     with pytest.raises(ValueError, match="NaN"):
         conformal_quantile(np.array([1.0, float("nan")]), 0.1)
+
+
+def test_conformal_quantile_returns_one_type_whether_finite_or_not():
+    # a 1-D set of scores gives a np.float64 both when the interval is finite and when n is too small
+    finite = conformal_quantile(np.arange(1.0, 20.0), 0.1)
+    with pytest.warns(RuntimeWarning, match="infinite"):
+        infinite = conformal_quantile(np.arange(1.0, 5.0), 0.1)
+    assert type(finite) is type(infinite) is np.float64 and np.isinf(infinite)
+    with pytest.warns(RuntimeWarning):
+        per_entry = conformal_quantile(np.ones((4, 3)), 0.1)
+    assert isinstance(per_entry, np.ndarray) and per_entry.shape == (3,)

@@ -109,3 +109,46 @@ def test_adjoint_and_direct_gradients_agree():
         ((s.x[-1, 0] - 1.0) ** 2).sum().backward()
         grads.append(torch.cat([p.grad.reshape(-1) for p in model.parameters()]))
     assert torch.allclose(grads[0], grads[1], rtol=1e-6, atol=1e-9)
+
+
+def test_a_piecewise_solve_restarts_at_each_switch_and_matches_the_closed_form():
+    # u = 0 on [0, 0.5], then u = 1 on [0.5, 1]: each piece has a closed form from the state the last one left.
+    x0 = torch.tensor([[0.0, 1.0]], dtype=torch.float64)
+    pieces = [(lambda t, x: torch.zeros(x.shape[0], 1, dtype=x.dtype), grid(11, 0.5)),
+              (lambda t, x: torch.ones(x.shape[0], 1, dtype=x.dtype), 0.5 + grid(11, 0.5))]
+    first, second = nc.solve_piecewise(nc.BlockMove(), x0, pieces, rtol=1e-10, atol=1e-12)
+    assert torch.equal(second.x[0], first.x[-1])
+    x_half, v_half = (float(v) for v in nc.constant_control_trajectory(torch.tensor([0.5], dtype=torch.float64), 0.0)[0])
+    expected = nc.constant_control_trajectory(grid(11, 0.5), 1.0, x0=x_half, v0=v_half)
+    assert torch.allclose(second.x[:, 0], expected, atol=1e-9)
+    with pytest.raises(ValueError, match=r"pieces\[1\] starts at t = 0.6"):
+        nc.solve_piecewise(nc.BlockMove(), x0, [pieces[0], (pieces[1][0], 0.6 + grid(11, 0.4))])
+
+
+def test_a_solution_counts_its_vector_field_evaluations():
+    # fixed-step RK4: four evaluations per step, 10 steps
+    s = nc.solve(nc.BlockMove(), lambda t, x: torch.zeros(x.shape[0], 1, dtype=x.dtype),
+                 torch.tensor([[0.0, 1.0]], dtype=torch.float64), grid(2), method="rk4", options={"step_size": 0.1})
+    assert s.evaluations == 40
+
+
+def test_euler_maruyama_without_noise_is_the_explicit_euler_scheme_and_its_noise_has_the_right_scale():
+    system, t = nc.BlockMove(), grid(11)
+    x0 = torch.tensor([[0.0, 1.0]], dtype=torch.float64).repeat(2000, 1)
+    u = torch.full((10, 1, 1), 0.5, dtype=torch.float64)
+    quiet = nc.euler_maruyama(system, x0, t, sigma=0.0, generator=torch.Generator().manual_seed(0), u=u)
+    x = x0[:1]
+    for k in range(10):
+        x = x + system.f(t[k], x, u[k]) * (t[k + 1] - t[k])
+    assert quiet.shape == (11, 2000, 2) and torch.allclose(quiet[-1, :1], x, rtol=0, atol=1e-15)
+    noisy = nc.euler_maruyama(system, x0, t, sigma=0.3, generator=torch.Generator().manual_seed(0),
+                              controller=lambda tk, xk: torch.full((xk.shape[0], 1), 0.5, dtype=xk.dtype))
+    # one step from the same state: the increments' spread is sigma sqrt(dt) = 0.3 sqrt(0.1); 2000 draws put the
+    # sample standard deviation within 5 % of it (4 standard errors of about 1.6 %)
+    step = noisy[1] - quiet[1]
+    assert torch.allclose(step.std(0), torch.full((2,), 0.3 * 0.1 ** 0.5, dtype=torch.float64), rtol=0.05)
+    with pytest.raises(ValueError, match="exactly one of controller and u"):
+        nc.euler_maruyama(system, x0, t, sigma=0.1, generator=torch.Generator(), u=u,
+                          controller=lambda tk, xk: xk[:, :1])
+    with pytest.raises(ValueError, match="u must have shape"):
+        nc.euler_maruyama(system, x0, t, sigma=0.1, generator=torch.Generator(), u=u[:5])

@@ -11,14 +11,13 @@ from pathlib import Path
 
 import nbformat
 import pytest
-import torch
 
 ROOT = Path(__file__).resolve().parent.parent
 
 TRAINING = '''import neuralcontrol as nc
 from neuralcontrol.sections import beverton_holt as bh
 
-fit = bh.fit_nnc(bh.Setup(), bh.NNCConfig(epochs=200, lr={lr}), seed=0)
+fit = bh.train_nnc(bh.Setup(), bh.NNCConfig(epochs=200, lr={lr}), seed=0)
 results = nc.Results("beverton_holt")
 results.record("beverton_holt.J1_nnc", -fit.best_loss)'''
 

@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 import torch
 
@@ -169,3 +168,28 @@ def test_state_policy_rejects_fractional_orders():
     mdp = nc.dual_sourcing_mdp(system, DiscreteDemand.uniform(0, 4))
     with pytest.raises(ValueError, match="whole-number"):
         nc.evaluate_policy(mdp, nc.state_policy(system, lambda k, x: torch.full((x.shape[0], 2), 0.5)))
+
+
+def test_the_exact_cdi_grid_scores_each_point_by_its_exact_cost():
+    system, demand = DualSourcing(), DiscreteDemand.uniform(0, 4)
+    grid = nc.cdi_exact_grid(system, demand, [3, 4], [10], [2, 3])
+    mdp = nc.dual_sourcing_mdp(system, demand)
+    for (s_e, s_r, cap), cost in zip(grid.parameters, grid.costs):
+        policy = nc.state_policy(system, CappedDualIndexPolicy(system, int(s_e), int(s_r), int(cap)))
+        assert cost == nc.evaluate_policy(mdp, policy, initial_inventory=int(s_e)).average_cost
+    assert grid.best_cost == grid.costs.min() and grid.best == tuple(int(v) for v in grid.parameters[grid.costs.argmin()])
+    assert grid.best_cost > nc.solve_average_cost(mdp).lower_bound  # no CDI point beats the optimum
+
+
+def test_policy_costs_score_every_policy_on_the_same_paths():
+    system, demand = SingleSourcing(5.0, 495.0, 0), DiscreteDemand.uniform(0, 4)
+    demands = demand.sample((200, 64, 1), generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    start = torch.full((64, 1), 4.0, dtype=torch.float64)
+    policy = BaseStockPolicy(system, 4)
+    scores = nc.policy_costs(system, {"a": policy, "b": policy}, demands, {"a": start, "b": start})
+    assert scores["a"] == scores["b"]  # common random numbers: the same policy scores the same
+    x, u = nc.simulate_policy(system, policy, demands, start)
+    per_path = average_cost_per_period(system, x, u)
+    assert scores["a"]["mean cost per period"] == float(per_path.mean())
+    with pytest.raises(ValueError, match="start state for each"):
+        nc.policy_costs(system, {"a": policy}, demands, {})

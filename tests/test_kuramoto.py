@@ -189,7 +189,7 @@ def test_bad_input_raises_value_error():
     with pytest.raises(ValueError, match="omega"):
         Kuramoto(g, torch.zeros(g.n + 1), 1.0)
     with pytest.raises(ValueError, match="omega"):
-        critical_coupling(g, np.zeros(g.n - 1))
+        critical_coupling(g, np.zeros(g.n - 1), "paper")
     with pytest.raises(ValueError, match="convention"):
         critical_coupling(g, np.zeros(g.n), "edges")
     with pytest.raises(ValueError, match="edges"):

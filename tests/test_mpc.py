@@ -5,7 +5,8 @@ import pytest
 import torch
 
 import neuralcontrol as nc
-from neuralcontrol.baselines.mpc import horizon_cost, horizon_rollout, receding_horizon_mpc, rk4_step
+from neuralcontrol import rk4_step
+from neuralcontrol.baselines.mpc import horizon_cost, horizon_rollout, receding_horizon_mpc
 
 
 def test_analytic_optimum_solves_the_ode_and_meets_both_ends():
@@ -84,3 +85,29 @@ def test_bad_input_raises_value_error():
         receding_horizon_mpc(system, (0.0, 1.0), (0.3875,), 2.0, 0.1)
     with pytest.raises(ValueError, match="dt"):
         receding_horizon_mpc(system, (0.0, 1.0), (0.3875, 0.25), 2.0, -0.1)
+
+
+def test_control_effort_is_exact_where_the_rule_is():
+    # J10 = 4 int u^2: u = 1 + t on [0, 2] gives 4 (3^3 - 1) / 3 = 104 / 3; Simpson's rule is exact for the
+    # quadratic u^2; a piecewise-constant control held for dt gives 4 dt sum u_k^2 exactly.
+    t = torch.linspace(0.0, 2.0, 21, dtype=torch.float64)
+    assert nc.control_effort(1 + t, t=t) == pytest.approx(104 / 3, rel=1e-14)
+    assert nc.control_effort(np.array([1.0, 2.0, 3.0]), dt=0.5) == 4 * 0.5 * 14
+    with pytest.raises(ValueError, match="exactly one of t"):
+        nc.control_effort(t, t=t, dt=0.1)
+    with pytest.raises(ValueError, match="same length"):
+        nc.control_effort(t[:-1], t=t)
+
+
+def test_rk4_discretisation_is_the_rk4_step_with_the_control_held():
+    system = nc.CubicVelocity()
+    sampled = nc.RK4Discretisation(system, 0.1)
+    x0 = torch.tensor([[0.0, 1.0]], dtype=torch.float64)
+    u = torch.full((5, 1, 1), -0.5, dtype=torch.float64)
+    x, _ = nc.rollout(sampled, x0, 5, u=u)
+    by_hand = x0
+    for k in range(5):
+        by_hand = rk4_step(system, k * 0.1, by_hand, u[k], 0.1)
+    assert torch.equal(x[-1], by_hand)
+    with pytest.raises(ValueError, match="dt"):
+        nc.RK4Discretisation(system, 0.0)

@@ -1,7 +1,6 @@
 """The predator–prey ABM: bookkeeping on tiny grids, removals, the two-node NNC and the surrogate path."""
 
-import math
-
+import numpy as np
 import pytest
 import torch
 
@@ -208,3 +207,39 @@ def test_surrogate_gradient_follows_the_linear_response():
     run0 = nc.controlled_rollout(abm, state.tile(1, seed=1), model, 4)
     assert not run0.x.requires_grad
     assert run0.removed.shape == (4, 2, 2) and (run0.removed >= 0).all()
+
+
+def test_j2_is_the_squared_miss_of_the_replica_average():
+    means = torch.tensor([[10.0, 4.0], [14.0, 8.0]], dtype=torch.float64)  # average (12, 6)
+    assert float(nc.j2_loss(means, torch.tensor([11.0, 3.0]))) == 1.0 + 9.0
+    batched = torch.stack([means, means + 1])  # one J2 per leading index
+    assert nc.j2_loss(batched, torch.tensor([11.0, 3.0])).tolist() == [10.0, 2.0 ** 2 + 4.0 ** 2]
+    with pytest.raises(ValueError, match="means must have shape"):
+        nc.j2_loss(torch.ones(3), torch.zeros(2))
+
+
+def test_the_removal_grid_search_fits_the_plane_through_its_points():
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=15)
+    bank = abm.init(2, seed=0)
+    abm.run(bank, 20)
+    targets = torch.tensor([50.0, 10.0], dtype=torch.float64)
+    grid = nc.removal_grid_search(abm, bank, [0.0, 0.02], [0.0, 0.05], targets, steps=10, last=5, seed=1)
+    assert grid.J.shape == (2, 2) and grid.means.shape == (2, 2, 2)
+    assert np.allclose(grid.J, ((grid.means - targets.numpy()) ** 2).sum(-1), rtol=1e-15)
+    assert grid.best in [(a, b) for a in (0.0, 0.02) for b in (0.0, 0.05)]
+    with pytest.raises(ValueError, match="at least two grid values"):
+        nc.removal_grid_search(abm, bank, [0.01], [0.0, 0.05], targets, steps=10, last=5, seed=1)
+
+
+def test_the_gradient_check_compares_surrogates_with_finite_differences():
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=15)
+    bank = abm.init(4, seed=0)
+    abm.run(bank, 20)
+    targets = torch.tensor([50.0, 10.0], dtype=torch.float64)
+    eye = torch.eye(2, dtype=torch.float64)
+    check = nc.abm_gradient_check(abm, bank, (0.01, 0.01), {"naive": eye}, targets, steps=8, last=4,
+                                  h=(0.005, 0.005), seed=2)
+    assert check.finite_differences.shape == (2,) and check.response.shape == (2, 2)
+    assert (check.finite_differences_se >= 0).all() and -1 <= check.cosine("naive") <= 1
+    with pytest.raises(ValueError, match="h > 0"):
+        nc.abm_gradient_check(abm, bank, (0.01, 0.01), {"naive": eye}, targets, steps=8, last=4, h=(0.0, 0.1), seed=2)

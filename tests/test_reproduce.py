@@ -19,7 +19,8 @@ from run_notebooks import section_notebooks  # noqa: E402
 
 
 def test_sections_are_the_section_notebooks_of_the_toc_in_order():
-    assert list(rp.SECTIONS.values()) == [p.stem for p in section_notebooks()]
+    assert list(rp.sections(ROOT).values()) == [p.stem for p in section_notebooks()]
+    assert list(rp.sections(ROOT)) == ["2.1", "2.2", "2.3", "3.1", "3.2", "3.3", "4", "5"]
     assert rp.section_notebook("§3.3", ROOT) == rp.section_notebook("kuramoto", ROOT) == ROOT / "book" / "kuramoto.ipynb"
 
 
@@ -36,7 +37,8 @@ def test_run_cell_returns_the_last_expression():
 
 
 def demo_project(tmp_path):
-    (tmp_path / "_toc.yml").write_text("root: book/intro\n")
+    (tmp_path / "_toc.yml").write_text("root: book/intro\nparts:\n  - caption: Control (paper §4)\n"
+                                       "    chapters:\n      - file: book/mpc\n")
     (tmp_path / "book").mkdir()
     nb = nbformat.v4.new_notebook()
     nb.cells = [

@@ -9,12 +9,14 @@ import pytest
 
 import neuralcontrol as nc
 from neuralcontrol.results import (EXACT, PAPER_VALUES, RECORD_FIELDS, STATUSES, WALL_TIME, Reproduction,
-                                  ReproductionError, compare_records, result_anchor, scorecard_table)
+                                  ReproductionError, compare_records)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results"
 sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / "book" / "_ext"))
 from run_notebooks import section_notebooks, toc_notebooks  # noqa: E402
+from scorecard import result_anchor, scorecard_table  # noqa: E402  the book's scorecard extension
 
 
 def test_status_rule():

@@ -79,14 +79,14 @@ def test_train_rejects_what_is_neither_a_model_nor_a_factory():
 
 def test_beverton_holt_nnc():
     config = bh.NNCConfig(epochs=20, bias_init=None)  # PyTorch's random initialisation
-    a, b = twice(lambda: bh.fit_nnc(bh.Setup(), config, seed=5))
+    a, b = twice(lambda: bh.train_nnc(bh.Setup(), config, seed=5))
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
 
 
 def test_block_move_with_a_random_initialisation():
     setup = bm.Setup(points=11)
     build = lambda: setup.controller(2, 4, "ELU", init="kaiming", bound="sigmoid")  # noqa: E731
-    a, b = twice(lambda: bm.fit(setup, build, epochs=3, lr=0.1, seed=1))
+    a, b = twice(lambda: bm.train_nodec(setup, build, epochs=3, lr=0.1, seed=1))
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
     tables = twice(lambda: bm.mu_sweep(setup, [1e-3], epochs=2, lr=0.1, seed=1))
     assert tables[0].equals(tables[1])
@@ -99,8 +99,8 @@ def test_inventory_nnc():
 
 
 def test_mpc_nodec():
-    problem = mpc.Problem(points=11, rtol=1e-6, atol=1e-8)
-    a, b = twice(lambda: mpc.fit_nodec(problem, epochs=(2, 2), lr=0.1, seed=4)[2])
+    problem = mpc.Setup(points=11, rtol=1e-6, atol=1e-8)
+    a, b = twice(lambda: mpc.train_nodec(problem, epochs=(2, 2), lr=0.1, seed=4)[2])
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
 
 

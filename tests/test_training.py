@@ -179,3 +179,33 @@ def test_resuming_with_another_setting_names_it(tmp_path, changed, setting):
     args = {"epochs": 6, "lr": 0.05, **changed}
     with pytest.raises(ValueError, match=f"written with {setting}="):
         nc.train(make_model(), quadratic_loss, seed=0, checkpoint=path, progress=False, **args)
+
+
+def test_a_stop_hook_ends_training_before_the_step_of_its_epoch():
+    # w -> w - 0.1 * 2w = 0.8 w each step from w = 1: the loss w^2 is 1, 0.64, 0.4096, ...; stopping once it is
+    # below 0.5 ends at epoch 2 without its step, so the model holds w = 0.64 and the last loss is that model's.
+    model = nn.Linear(1, 1, bias=False).double()
+    with torch.no_grad():
+        model.weight.fill_(1.0)
+    seen = []
+    result = nc.train(model, lambda m, e: (m.weight ** 2).sum(), epochs=10, lr=0.1, optimizer="sgd", progress=False,
+                      stop=lambda m, epoch, loss: seen.append(epoch) or loss < 0.5)
+    assert seen == [0, 1, 2] and len(result.history) == 3
+    w = float(result.model.weight.detach())
+    assert w == pytest.approx(0.64, rel=1e-15) and result.history[-1] == pytest.approx(w ** 2, rel=1e-15)
+
+
+def test_smallest_lr_brackets_then_bisects_a_monotone_threshold():
+    calls = []
+
+    def reaches(lr):
+        calls.append(lr)
+        return lr >= 0.37
+
+    lr = nc.smallest_lr(reaches, 0.01, rel_tol=1e-3)
+    assert 0.37 <= lr <= 0.37 * (1 + 1e-3)
+    assert max(calls) <= 2 * 0.37 * 2  # doubling never goes far past the threshold
+    with pytest.raises(ValueError, match="already reaches"):
+        nc.smallest_lr(reaches, 1.0)
+    with pytest.raises(ValueError, match="start"):
+        nc.smallest_lr(reaches, -1.0)

@@ -35,7 +35,7 @@ def main():
     start = time.perf_counter()
     rows = []
     for side in tqdm(sides, desc="lattices", file=sys.stderr):
-        instance = ku.Instance(rows=side, cols=side, T=0.5, K_factor=0.1, seed=1)
+        instance = ku.Setup(rows=side, cols=side, T=0.5, K_factor=0.1, seed=1)
         comparison = ku.compare_methods(instance, repeats=repeats, reference_repeats=reference_repeats,
                                         nodecs={"NODEC": {}})
         for row in comparison.table.to_dict("records"):

@@ -1,11 +1,11 @@
 """Sphinx directive ``scorecard`` (for MyST pages): the reproduction table, built from ``results/*.json``.
 
 Every notebook records its results with :class:`neuralcontrol.Results`; this directive reads those files at build
-time (through :func:`neuralcontrol.results.scorecard_table`), so the scorecard can never disagree with the
+time (through :func:`scorecard_table`), so the scorecard can never disagree with the
 notebooks. A malformed record or a status that does not follow from its numbers fails the build.
 
 Each row links to the notebook cell that recorded it: when a notebook page is read, the code cell whose source
-contains ``record("<key>"`` gets the label :func:`neuralcontrol.results.result_anchor` of that key. A row whose cell
+contains ``record("<key>"`` gets the label :func:`result_anchor` of that key. A row whose cell
 cannot be found is then a broken reference, which CI's nitpicky build turns into an error.
 """
 
@@ -18,9 +18,60 @@ from docutils import nodes
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
-from neuralcontrol.results import load_results, result_anchor, scorecard_table
+from neuralcontrol.results import PAPER_VALUES, STATUSES, load_results, validate_record
 
 RECORD_CALL = re.compile(r"""\.record\(\s*["']([^"']+)["']""")
+
+
+def result_anchor(key: str) -> str:
+    """The label of the notebook cell that records ``key`` (e.g. ``result-mpc-j10-nodec``); the book's scorecard
+    extension puts it on that cell, so each scorecard row links to the computation."""
+    return "result-" + "".join(c if c.isalnum() else "-" for c in key.lower())
+
+
+def _fmt(value) -> str:
+    return "—" if value is None else f"{value:.6g}"
+
+
+def _cell(text) -> str:
+    return str(text).replace("|", "\\|")  # a bare | would end the Markdown table cell
+
+
+def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
+    """The scorecard as MyST Markdown lines (a count line, then one table row per record) and the counts.
+
+    Each row gives the quantity, where the paper reports it, the paper's value, this book's, the tolerance and its
+    reason, the status (for ``differs``, with the reason from ``PAPER_VALUES`` or the record's note) and a
+    link to the cell that computed it. Raises ``ValueError`` for a malformed record or an unknown status.
+    """
+    counts = {status: 0 for status in STATUSES}
+    rows = []
+    for r in records:
+        validate_record(r)
+        counts[r["status"]] += 1
+        reason = f" ({r['tolerance_reason']})" if r.get("tolerance_reason") else ""
+        status = r["status"]
+        if status == "differs":
+            ref = PAPER_VALUES.get(r["key"])
+            why = (ref.why_differs if ref is not None else "") or r.get("note", "")
+            if why:
+                status += f": {why}"
+        rows.append(
+            f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {_fmt(r['value'])} | "
+            f"{_fmt(r['tolerance'])}{_cell(reason)} | {_cell(status)} | "
+            f"{{ref}}`{r['notebook']} <{result_anchor(r['key'])}>` |"
+        )
+    with_paper = counts["reproduced"] + counts["differs"]
+    lines = [
+        f"**{counts['reproduced']} of {with_paper} reproduced.** Of the {with_paper} numbers the paper reports that this "
+        f"book recomputes, {counts['reproduced']} are reproduced within their tolerance and {counts['differs']} differ; "
+        f"{counts['no paper value']} further results have no paper value to compare with.",
+        "",
+        "| quantity | in the paper | paper | this book | tolerance | status | computed in |",
+        "| --- | --- | ---: | ---: | --- | --- | --- |",
+        *rows,
+    ]
+    return lines, counts
 
 
 class ScorecardDirective(SphinxDirective):

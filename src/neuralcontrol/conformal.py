@@ -43,8 +43,9 @@ def conformal_rank(n: int, alpha: float) -> int:
 
 
 def conformal_quantile(scores, alpha: float, axis: int = 0) -> np.ndarray:
-    """The split-conformal quantile of ``scores`` along ``axis`` (one per remaining index). Returns
-    ``inf`` with a warning when ``n`` is too small for the level (``alpha < 1 / (n + 1)``)."""
+    """The split-conformal quantile of ``scores`` along ``axis``: an array with one value per remaining index,
+    or a ``np.float64`` for 1-D ``scores``, in both cases ``inf`` (with a warning) when ``n`` is too small
+    for the level (``alpha < 1 / (n + 1)``)."""
     scores = np.asarray(scores, dtype=np.float64)
     if scores.ndim == 0 or scores.shape[axis] == 0:
         raise ValueError(f"scores must hold at least one calibration sample along axis {axis}, got shape {scores.shape}")
@@ -57,7 +58,7 @@ def conformal_quantile(scores, alpha: float, axis: int = 0) -> np.ndarray:
                       f"{math.ceil(1 / alpha - 1)}): the interval is infinite", RuntimeWarning, stacklevel=2)
         shape = list(scores.shape)
         del shape[axis]
-        return np.full(shape, np.inf)
+        return np.full(shape, np.inf) if shape else np.float64(np.inf)  # the type np.take gives below
     return np.take(np.partition(scores, k - 1, axis=axis), k - 1, axis=axis)
 
 

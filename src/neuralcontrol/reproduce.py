@@ -29,30 +29,38 @@ import traceback
 from pathlib import Path
 
 from .plotting import FIGURES_ENV
-from .results import COMPARE_ENV, RESULTS_ENV, STRICT_ENV, project_root
+from .results import COMPARE_ENV, PAPER_VALUES, RESULTS_ENV, STRICT_ENV, project_root
 
-# The paper's sections and their notebooks, in the paper's order (tests/test_project.py checks it against _toc.yml).
-SECTIONS = {
-    "2.1": "beverton_holt",
-    "2.2": "predator_prey",
-    "2.3": "inventory",
-    "3.1": "block_move",
-    "3.2": "microbiome",
-    "3.3": "kuramoto",
-    "4": "mpc",
-    "5": "conformal",
-}
 SKIP_TAG = "colab-setup"
+
+
+def sections(root: Path) -> dict[str, str]:
+    """Paper section -> notebook, in the book's order: the notebooks of the ``_toc.yml`` parts whose caption names
+    a §, each numbered by where the paper reports its results (``PAPER_VALUES``, to two levels: §2.3.1 is 2.3)."""
+    import yaml
+
+    toc = yaml.safe_load((root / "_toc.yml").read_text())
+    names = [Path(c["file"]).name for part in toc["parts"] if "§" in part.get("caption", "") for c in part["chapters"]]
+    numbers = {}
+    for key, value in PAPER_VALUES.items():
+        number = ".".join(value.where.split(",")[0].split()[0].lstrip("§").split(".")[:2])
+        numbers.setdefault(key.split(".")[0], number)
+    missing = [name for name in names if name not in numbers]
+    if missing:
+        raise ValueError(f"_toc.yml: no recorded result says which paper section {missing} belong to")
+    return {numbers[name]: name for name in names}
 
 
 def section_notebook(section: str, root: Path) -> Path:
     """The notebook of ``section``: a paper section number (``"3.3"``, ``"§4"``) or a notebook name."""
+    known = sections(root)
+    choices = f"{sorted(known)} or {sorted(known.values())}"
     if not isinstance(section, str) or not section.strip():
-        raise ValueError(f"section must be one of {sorted(SECTIONS)} or {sorted(SECTIONS.values())}, got {section!r}")
+        raise ValueError(f"section must be one of {choices}, got {section!r}")
     key = section.strip().lstrip("§")
-    name = SECTIONS.get(key, key)
-    if name not in SECTIONS.values():
-        raise ValueError(f"section must be one of {sorted(SECTIONS)} or {sorted(SECTIONS.values())}, got {section!r}")
+    name = known.get(key, key)
+    if name not in known.values():
+        raise ValueError(f"section must be one of {choices}, got {section!r}")
     path = root / "book" / f"{name}.ipynb"
     if not path.is_file():
         raise ValueError(f"section {section!r}: no notebook {path} (run from a clone of the repository)")
@@ -149,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--list", action="store_true", help="list the sections and exit")
     args = parser.parse_args(argv)
     if args.list or args.section is None:
-        for number, name in SECTIONS.items():
+        for number, name in sections(project_root()).items():
             print(f"§{number:<4} {name}")
         return 0 if args.list else 2
     try:

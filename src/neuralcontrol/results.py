@@ -33,8 +33,6 @@ __all__ = [
     "validate_record",
     "load_results",
     "project_root",
-    "result_anchor",
-    "scorecard_table",
 ]
 
 STATUSES = ("reproduced", "differs", "no paper value")
@@ -149,6 +147,8 @@ def _rounding(decimals: int) -> str:
 
 
 # Each tolerance comes with its reason; the reproduction tolerance says how far another machine may move the value.
+#: The registry of every recorded result: key -> the paper's value, where it appears, the quantity, and its paper and
+#: reproduction tolerances with their reasons.
 PAPER_VALUES: dict[str, PaperValue] = {
     # §2.1 Beverton–Holt: the paper reports no numbers, only Fig. 2.
     "beverton_holt.J1_oc": PaperValue("J1 of the optimal control (Pontryagin sweep), x0 = 1", None, "§2.1, Fig. 2", reproduction=ROUNDING),
@@ -435,54 +435,3 @@ def load_results(directory: str | os.PathLike) -> list[dict]:
     for path in sorted(Path(directory).glob("*.json")):
         records.extend(read_records(path))
     return records
-
-
-def result_anchor(key: str) -> str:
-    """The label of the notebook cell that records ``key`` (e.g. ``result-mpc-j10-nodec``); the book's scorecard
-    extension puts it on that cell, so each scorecard row links to the computation."""
-    return "result-" + "".join(c if c.isalnum() else "-" for c in key.lower())
-
-
-def _fmt(value) -> str:
-    return "—" if value is None else f"{value:.6g}"
-
-
-def _cell(text) -> str:
-    return str(text).replace("|", "\\|")  # a bare | would end the Markdown table cell
-
-
-def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
-    """The scorecard as MyST Markdown lines (a count line, then one table row per record) and the counts.
-
-    Each row gives the quantity, where the paper reports it, the paper's value, this book's, the tolerance and its
-    reason, the status (for ``differs``, with the reason from ``PAPER_VALUES`` or the record's note) and a
-    link to the cell that computed it. Raises ``ValueError`` for a malformed record or an unknown status.
-    """
-    counts = {status: 0 for status in STATUSES}
-    rows = []
-    for r in records:
-        validate_record(r)
-        counts[r["status"]] += 1
-        reason = f" ({r['tolerance_reason']})" if r.get("tolerance_reason") else ""
-        status = r["status"]
-        if status == "differs":
-            ref = PAPER_VALUES.get(r["key"])
-            why = (ref.why_differs if ref is not None else "") or r.get("note", "")
-            if why:
-                status += f": {why}"
-        rows.append(
-            f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {_fmt(r['value'])} | "
-            f"{_fmt(r['tolerance'])}{_cell(reason)} | {_cell(status)} | "
-            f"{{ref}}`{r['notebook']} <{result_anchor(r['key'])}>` |"
-        )
-    with_paper = counts["reproduced"] + counts["differs"]
-    lines = [
-        f"**{counts['reproduced']} of {with_paper} reproduced.** Of the {with_paper} numbers the paper reports that this "
-        f"book recomputes, {counts['reproduced']} are reproduced within their tolerance and {counts['differs']} differ; "
-        f"{counts['no paper value']} further results have no paper value to compare with.",
-        "",
-        "| quantity | in the paper | paper | this book | tolerance | status | computed in |",
-        "| --- | --- | ---: | ---: | --- | --- | --- |",
-        *rows,
-    ]
-    return lines, counts

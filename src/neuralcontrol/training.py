@@ -26,7 +26,8 @@ from .controllers.nnc import NNC
 from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
 
-__all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device", "load_checkpoint"]
+__all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device", "load_checkpoint",
+           "smallest_lr"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -136,6 +137,7 @@ def train(
     lr_lambda: Optional[Callable[[int], float]] = None,
     validate: Optional[Callable[[nn.Module], float]] = None,
     validate_every: int = 25,
+    stop: Optional[Callable[[nn.Module, int, float], bool]] = None,
 ) -> TrainResult:
     """Minimise ``loss_fn(model, epoch)`` for ``epochs`` epochs with Adam, RMSprop or SGD.
 
@@ -165,6 +167,9 @@ def train(
             cost; called before the step of every ``validate_every``-th epoch and after the last
             one, and the best model is then the best-validated one rather than the lowest
             (noisy) training loss.
+        stop: ``stop(model, epoch, loss)`` is asked after each epoch's loss is recorded and before its
+            step; ``True`` ends training there, without that step (e.g. once a target is reached, so
+            the last recorded loss belongs to the returned model).
     """
     epochs = check_positive_int(epochs, "epochs")
     lr = check_positive(lr, "lr")
@@ -246,7 +251,7 @@ def train(
         return best_loss, best_epoch, best_state
 
     bar = tqdm(range(start, epochs), desc=description, disable=not progress, initial=start, total=epochs)
-    completed = start
+    completed, stopped = start, False
     try:
         for epoch in bar:
             opt.zero_grad(set_to_none=True)
@@ -261,6 +266,10 @@ def train(
                 best_loss, best_epoch, best_state = value, epoch, _clone_state(model)
             elif validate is not None and epoch % validate_every == 0:
                 best_loss, best_epoch, best_state = _validated(epoch, best_loss, best_epoch, best_state)
+            if stop is not None and stop(model, epoch, value):
+                completed = epoch + 1
+                stopped = True
+                break
             loss.backward()
             opt.step()
             if schedule is not None:
@@ -276,9 +285,9 @@ def train(
         raise
     finally:
         bar.close()
-    if validate is not None and (not validation or validation[-1][0] != epochs):
+    if validate is not None and not stopped and (not validation or validation[-1][0] != epochs):
         best_loss, best_epoch, best_state = _validated(epochs, best_loss, best_epoch, best_state)
-    save(epochs)
+    save(completed)
 
     best_model = copy.deepcopy(model)
     best_model.load_state_dict(best_state)
@@ -311,3 +320,28 @@ def trajectory_loss(
         return sign * cost(x, u).mean()
 
     return loss_fn
+
+
+def smallest_lr(reaches: Callable[[float], bool], start: float, *, rel_tol: float = 1e-2,
+                max_doublings: int = 40) -> float:
+    """The smallest learning rate with ``reaches(lr)`` true (``reaches`` monotone in ``lr``), to a relative
+    ``rel_tol``: doubling from ``start`` (which must not reach) to a bracket, then bisection in log space.
+    Doubling keeps every trial near the answer, where the solves are cheap (a far too large rate makes
+    the controlled system stiff)."""
+    start = check_positive(start, "start")
+    rel_tol = check_positive(rel_tol, "rel_tol")
+    max_doublings = check_positive_int(max_doublings, "max_doublings")
+    if reaches(start):
+        raise ValueError(f"start = {start} already reaches the target; start lower")
+    low = start
+    for _ in range(max_doublings):
+        high = 2 * low
+        if reaches(high):
+            break
+        low = high
+    else:
+        raise ValueError(f"no learning rate up to {high} reaches the target")
+    while high / low > 1 + rel_tol:
+        mid = math.sqrt(low * high)
+        low, high = (low, mid) if reaches(mid) else (mid, high)
+    return high

@@ -16,7 +16,7 @@ from .._checks import check_bounds, check_positive_int, check_state
 from ..costs import FiniteHorizonCost
 from ..dynamics.base import DiscreteTimeSystem, rollout
 
-__all__ = ["DirectResult", "direct_optimum"]
+__all__ = ["DirectResult", "direct_optimum", "best_constant_control"]
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,13 @@ class DirectResult:
     success: bool
     message: str
     iterations: int
+
+
+def _single_state(x0, system: DiscreteTimeSystem) -> torch.Tensor:
+    x0 = check_state(torch.as_tensor(x0, dtype=torch.float64), system.n_states, "x0")
+    if x0.shape[0] != 1:
+        raise ValueError(f"x0 must hold one state, shape (1, {system.n_states}), got {tuple(x0.shape)}")
+    return x0
 
 
 def direct_optimum(
@@ -47,9 +54,7 @@ def direct_optimum(
     """Optimise ``cost`` over ``u in [lower, upper]^(T x m)`` from the single state ``x0`` (1, n)."""
     T = check_positive_int(T, "T")
     lower, upper = check_bounds(lower, upper, "lower/upper")
-    x0 = check_state(torch.as_tensor(x0, dtype=torch.float64), system.n_states, "x0")
-    if x0.shape[0] != 1:
-        raise ValueError(f"x0 must hold one state, shape (1, {system.n_states}), got {tuple(x0.shape)}")
+    x0 = _single_state(x0, system)
     max_iter = check_positive_int(max_iter, "max_iter")
     if u_init is None and not (np.isfinite(lower) and np.isfinite(upper)):
         raise ValueError(f"u_init: give a starting control when a bound is infinite (lower={lower}, upper={upper}); "
@@ -77,3 +82,35 @@ def direct_optimum(
         J = float(cost(x, u).sum())
     return DirectResult(u=u[:, 0], x=x[:, 0], J=J, success=bool(result.success),
                         message=str(result.message), iterations=int(result.nit))
+
+
+def best_constant_control(
+    system: DiscreteTimeSystem,
+    cost: FiniteHorizonCost,
+    x0: torch.Tensor,
+    T: int,
+    *,
+    lower: float = 0.0,
+    upper: float = 1.0,
+    maximize: bool = False,
+    xatol: float = 1e-12,
+) -> tuple[float, float]:
+    """The best control held constant over all ``T`` steps, ``u_k = u`` in ``[lower, upper]`` (one control,
+    ``m = 1``), from ``x0`` ``(1, 1)``: ``(u, J)`` by bounded Brent search. What a controller that has collapsed
+    to a constant can reach at best, a floor under the full optimum of :func:`direct_optimum`."""
+    T = check_positive_int(T, "T")
+    lower, upper = check_bounds(lower, upper, "lower/upper")
+    if not (np.isfinite(lower) and np.isfinite(upper)):
+        raise ValueError(f"lower and upper must be finite, got {lower} and {upper}")
+    if system.n_controls != 1:
+        raise ValueError(f"system must have one control, it has {system.n_controls}")
+    x0 = _single_state(x0, system)
+    sign = -1.0 if maximize else 1.0
+
+    def objective(u: float) -> float:
+        x, us = rollout(system, x0, T, u=torch.full((T, 1, 1), u, dtype=torch.float64))
+        return sign * float(cost(x, us))
+
+    result = scipy.optimize.minimize_scalar(objective, bounds=(lower, upper), method="bounded",
+                                            options={"xatol": xatol})
+    return float(result.x), sign * float(result.fun)

@@ -20,10 +20,10 @@ from .._checks import check_device, check_nonnegative_int, check_positive_int
 from ..controllers.inventory_policies import CappedDualIndexPolicy
 from ..dynamics.base import rollout
 from ..dynamics.inventory import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period
-from .dual_sourcing_dp import DualSourcingMDP, PolicyFn
+from .dual_sourcing_dp import DualSourcingMDP, PolicyFn, evaluate_policy
 
 __all__ = ["BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",
-           "dual_sourcing_mdp", "state_policy"]
+           "cdi_exact_grid", "dual_sourcing_mdp", "state_policy", "simulate_policy", "policy_costs"]
 
 
 def dual_sourcing_mdp(system: DualSourcing, demand: DiscreteDemand, **truncation) -> DualSourcingMDP:
@@ -156,3 +156,44 @@ def cdi_grid_search(
     best = int(np.argmin(costs))
     return CDIGridResult(parameters=grid, costs=costs, best=tuple(int(v) for v in grid[best]),
                          best_cost=float(costs[best]), periods=periods, warmup=warmup, trajectories=trajectories)
+
+
+def cdi_exact_grid(system: DualSourcing, demand: DiscreteDemand, expedited_levels: Sequence[int],
+                   regular_levels: Sequence[int], regular_caps: Sequence[int]) -> CDIGridResult:
+    """The exact long-run cost (:func:`neuralcontrol.evaluate_policy`, from ``I_0 = S_e``) of every CDI point of
+    the grid: no sampling error, so its best point is the grid's optimum (``periods``, ``warmup`` and
+    ``trajectories`` are 0)."""
+    grid = np.array(list(itertools.product(expedited_levels, regular_levels, regular_caps)), dtype=np.int64)
+    if grid.size == 0:
+        raise ValueError("expedited_levels, regular_levels and regular_caps must each be non-empty")
+    if grid.min() < 0:
+        raise ValueError("CDI levels and caps must be non-negative")
+    mdp = dual_sourcing_mdp(system, demand)
+    costs = np.array([evaluate_policy(mdp, state_policy(system, CappedDualIndexPolicy(system, int(s_e), int(s_r), int(cap))),
+                                      initial_inventory=int(s_e)).average_cost for s_e, s_r, cap in grid])
+    best = int(np.argmin(costs))
+    return CDIGridResult(parameters=grid, costs=costs, best=tuple(int(v) for v in grid[best]),
+                         best_cost=float(costs[best]), periods=0, warmup=0, trajectories=0)
+
+
+def simulate_policy(system, policy, demands: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """States and orders of ``policy`` on given demand paths ``demands`` ``(T, M, 1)`` from ``x0`` ``(M, n)``,
+    without gradients."""
+    if not torch.is_tensor(demands) or demands.dim() != 3:
+        raise ValueError(f"demands must be a tensor of shape (T, M, 1), got {tuple(getattr(demands, 'shape', ()))}")
+    with torch.no_grad():
+        return rollout(system, x0.to(demands.dtype), demands.shape[0], controller=policy, w=demands)
+
+
+def policy_costs(system, policies: dict, demands: torch.Tensor, starts: dict) -> dict[str, dict[str, float]]:
+    """Each policy's mean cost per period over the same demand paths (common random numbers), with its
+    standard error over the paths: ``{name: {"mean cost per period": ..., "standard error": ...}}``."""
+    if set(starts) != set(policies):
+        raise ValueError(f"starts must give a start state for each of the policies {sorted(policies)}")
+    scores = {}
+    for name, policy in policies.items():
+        x, u = simulate_policy(system, policy, demands, starts[name])
+        per_path = average_cost_per_period(system, x, u)
+        scores[name] = {"mean cost per period": float(per_path.mean()),
+                        "standard error": float(per_path.std() / per_path.numel() ** 0.5)}
+    return scores

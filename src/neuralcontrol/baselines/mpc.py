@@ -4,7 +4,8 @@ At each step ``t_k = k dt`` the controls ``u_0 .. u_{N-1}`` of the horizon minim
 
     100 ||z_N - z*||^2 + 10 sum_{j=1}^{N-1} (u_j - u_{j-1})^2 + dt sum_{j=0}^{N-1} u_j^2
 
-over the discretised dynamics ``z_{j+1} = f_d(z_j, u_j)`` (one RK4 step of ``dt`` with ``u_j`` held), from
+over the discretised dynamics ``z_{j+1} = f_d(z_j, u_j)`` (one RK4 step of ``dt`` with ``u_j`` held,
+:func:`neuralcontrol.rk4_step`), from
 the current state; only ``u_0`` is applied. The horizon is ``N = min(N_p, steps left)``: it never reaches
 past ``T``, so it shrinks over the last ``N_p`` steps (the paper does not say; a horizon past ``T`` would
 aim at ``z*`` after the end). Two inner solvers, so that MPC's gap can be told from its optimiser's:
@@ -24,20 +25,11 @@ import numpy as np
 import torch
 
 from .._checks import check_positive, check_positive_int, check_state
-from ..dynamics.continuous import ControlledVectorField
+from ..dynamics.continuous import ControlledVectorField, rk4_step
 
-__all__ = ["MPCResult", "rk4_step", "horizon_rollout", "horizon_cost", "receding_horizon_mpc", "MPC_SOLVERS"]
+__all__ = ["MPCResult", "horizon_rollout", "horizon_cost", "receding_horizon_mpc", "MPC_SOLVERS"]
 
 MPC_SOLVERS = ("adam", "slsqp")
-
-
-def rk4_step(system: ControlledVectorField, t: float, x: torch.Tensor, u: torch.Tensor, dt: float) -> torch.Tensor:
-    """``f_d``: one classical RK4 step of length ``dt`` with ``u`` held (``x`` ``(batch, n)``)."""
-    k1 = system.f(t, x, u)
-    k2 = system.f(t + dt / 2, x + dt / 2 * k1, u)
-    k3 = system.f(t + dt / 2, x + dt / 2 * k2, u)
-    k4 = system.f(t + dt, x + dt * k3, u)
-    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def horizon_rollout(system: ControlledVectorField, t0: float, x0: torch.Tensor, u: torch.Tensor, dt: float) -> torch.Tensor:

@@ -39,16 +39,22 @@ class SweepResult:
 
 def beverton_holt_sweep(
     system: BevertonHolt,
-    x0: float,
+    x0: float | torch.Tensor,
     T: int,
+    *,
     gamma: float = 1.0,
     c: float = 10.0,
-    *,
     relaxation: float = 0.5,
     tol: float = 1e-13,
     max_iter: int = 10_000,
 ) -> SweepResult:
-    """Solve the Beverton–Holt harvesting problem by the forward–backward sweep (float64)."""
+    """Solve the Beverton–Holt harvesting problem (J1 with discount ``gamma`` and effort cost ``c``, as
+    :func:`neuralcontrol.harvest_benefit`) by the forward–backward sweep (float64). ``x0``: the initial
+    population, a number or a ``(1, 1)`` tensor as :func:`neuralcontrol.direct_optimum` takes it."""
+    if torch.is_tensor(x0):
+        if x0.shape != (1, 1):
+            raise ValueError(f"x0 must be a number or a (1, 1) tensor, got shape {tuple(x0.shape)}")
+        x0 = float(x0)
     x0 = check_positive(x0, "x0")
     T = check_positive_int(T, "T")
     gamma = check_nonnegative(gamma, "gamma")

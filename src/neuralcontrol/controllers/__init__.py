@@ -1,6 +1,6 @@
 """Controllers: NNCs, their output maps, and straight-through estimators for integer controls."""
 
-from .inventory_policies import BaseStockPolicy, CappedDualIndexPolicy, InitialInventory
+from .inventory_policies import BaseStockPolicy, CappedDualIndexPolicy, InitialInventory, InventoryNNC
 from .ensemble import NNCEnsemble
 from .nnc import NNC, mlp
 from .nodec import NODEC
@@ -12,6 +12,7 @@ __all__ = [
     "BaseStockPolicy",
     "CappedDualIndexPolicy",
     "InitialInventory",
+    "InventoryNNC",
     "NNC",
     "NNCEnsemble",
     "NODEC",

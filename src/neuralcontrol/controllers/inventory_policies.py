@@ -16,7 +16,7 @@ from .._checks import check_nonnegative_int
 from ..dynamics.inventory import DualSourcing, SingleSourcing
 from .ste import round_ste
 
-__all__ = ["BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory"]
+__all__ = ["BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory", "InventoryNNC"]
 
 
 class BaseStockPolicy:
@@ -82,3 +82,17 @@ class InitialInventory(nn.Module):
         I0 = round_ste(self.value).to(dtype or self.value.dtype)
         rest = torch.zeros(batch, self.n_states - 1, dtype=I0.dtype, device=I0.device)
         return torch.cat([I0.expand(batch, 1), rest], dim=1)
+
+
+class InventoryNNC(nn.Module):
+    """An ordering NNC with its learned initial inventory: ``model(k, x)`` orders as ``policy`` does,
+    ``model.initial(M)`` is the start state ``[I_0, 0, ..., 0]`` of ``M`` paths. Training both at once lets
+    the start state settle where the policy's steady state is, instead of paying a transient each epoch."""
+
+    def __init__(self, policy: nn.Module, initial: InitialInventory):
+        super().__init__()
+        self.policy = policy
+        self.initial = initial
+
+    def forward(self, k: int, x: torch.Tensor) -> torch.Tensor:
+        return self.policy(k, x)

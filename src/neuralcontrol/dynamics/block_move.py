@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import torch
 
-from .continuous import ControlledVectorField
+from ..costs import ContinuousCost
+from .continuous import ControlledVectorField, Solution
 
-__all__ = ["BlockMove", "constant_control_trajectory"]
+__all__ = ["BlockMove", "constant_control_trajectory", "mechanical_work", "terminal_error"]
 
 
 class BlockMove(ControlledVectorField):
@@ -28,3 +29,19 @@ def constant_control_trajectory(t: torch.Tensor, u: float, x0: float = 0.0, v0: 
     v = u + (v0 - u) * decay
     x = x0 + u * t + (v0 - u) * (1 - decay)
     return torch.stack([x, v], dim=1)
+
+
+_WORK = ContinuousCost(running=lambda t, x, u: u[..., 0] * x[..., 1])
+
+
+def mechanical_work(solution: Solution) -> torch.Tensor:
+    """The work of the force, ``W[u, v] = int_0^T u v dt`` (Eq. work), by the trapezoidal rule on the
+    solution's grid (:class:`neuralcontrol.ContinuousCost`); one value per trajectory."""
+    return _WORK(solution)
+
+
+def terminal_error(solution: Solution, target) -> torch.Tensor:
+    """``J4 = ||z(T) - z*||^2`` (Eq. loss_J4): the squared distance of the final state from ``target``, one value
+    per trajectory."""
+    target = torch.as_tensor(target, dtype=solution.x.dtype, device=solution.x.device)
+    return ((solution.x[-1] - target) ** 2).sum(-1)

@@ -11,14 +11,16 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import Callable, Optional
+from typing import Callable, Optional, Sequence
 
 import torch
 from torch import nn
 
-from .._checks import check_positive, check_state
+from .._checks import check_nonnegative, check_positive, check_state
+from .base import DiscreteTimeSystem
 
-__all__ = ["ControlledVectorField", "ClosedLoop", "Solution", "solve", "check_time_grid"]
+__all__ = ["ControlledVectorField", "ClosedLoop", "Solution", "solve", "check_time_grid", "solve_piecewise",
+           "rk4_step", "RK4Discretisation", "euler_maruyama"]
 
 Controller = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -44,6 +46,7 @@ class ClosedLoop(nn.Module):
         super().__init__()
         self.system = system
         self.controller = controller  # an nn.Module controller is registered, so its parameters are found
+        self.evaluations = 0  # calls of the vector field: what a solver's work is counted in
 
     def control(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         u = self.controller(t, x)
@@ -56,6 +59,7 @@ class ClosedLoop(nn.Module):
         return u.expand(x.shape[0], self.system.n_controls)
 
     def forward(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        self.evaluations += 1
         return self.system.f(t, x, self.control(t, x))
 
     def control_trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
@@ -83,12 +87,14 @@ def check_time_grid(t: torch.Tensor, name: str = "t") -> torch.Tensor:
 class Solution:
     """``x``: ``(len(t), batch, n)``; ``u``: the control on the same grid, ``(len(t), batch, m)``;
     ``solver``: the method and tolerances that produced it (print it with the result: the paper
-    warns that solver choices change results)."""
+    warns that solver choices change results); ``evaluations``: the calls of the vector field in the
+    forward solve (an adjoint solve's backward calls come later and are not counted)."""
 
     t: torch.Tensor
     x: torch.Tensor
     u: torch.Tensor
     solver: dict = field(default_factory=dict)
+    evaluations: int = 0
 
 
 def solve(
@@ -120,6 +126,76 @@ def solve(
     if adjoint:
         kwargs["adjoint_params"] = tuple(loop.parameters())
     x = integrate(loop, x0, t, **kwargs)
+    evaluations = loop.evaluations
     u = loop.control_trajectory(t, x)
     return Solution(t=t, x=x, u=u, solver={"method": method, "rtol": rtol, "atol": atol,
-                                           "options": options or {}, "adjoint": adjoint})
+                                           "options": options or {}, "adjoint": adjoint}, evaluations=evaluations)
+
+
+def solve_piecewise(system: ControlledVectorField, x0: torch.Tensor,
+                    pieces: Sequence[tuple[Controller, torch.Tensor]], **solver) -> list[Solution]:
+    """Solve piece after piece, each ``(controller, t)`` on its own grid from the end state of the one
+    before, so that a control switching between pieces never falls inside a solver step (an adaptive
+    solver stepping over a jump loses its accuracy there). ``solver``: keyword arguments of :func:`solve`.
+    Consecutive grids must meet: each piece starts where the one before ends."""
+    if not pieces:
+        raise ValueError("pieces: give at least one (controller, t)")
+    solutions: list[Solution] = []
+    x = x0
+    for i, (controller, t) in enumerate(pieces):
+        if solutions and float(t[0]) != float(solutions[-1].t[-1]):
+            raise ValueError(f"pieces[{i}] starts at t = {float(t[0])}, not where pieces[{i - 1}] ends "
+                             f"({float(solutions[-1].t[-1])})")
+        solutions.append(solve(system, controller, x, t, **solver))
+        x = solutions[-1].x[-1]
+    return solutions
+
+
+def rk4_step(system: ControlledVectorField, t: float, x: torch.Tensor, u: torch.Tensor, dt: float) -> torch.Tensor:
+    """One classical RK4 step of length ``dt`` with ``u`` held (``x`` ``(batch, n)``, ``u`` ``(batch, m)``)."""
+    k1 = system.f(t, x, u)
+    k2 = system.f(t + dt / 2, x + dt / 2 * k1, u)
+    k3 = system.f(t + dt / 2, x + dt / 2 * k2, u)
+    k4 = system.f(t + dt, x + dt * k3, u)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+class RK4Discretisation(DiscreteTimeSystem):
+    """The discrete-time system ``x_{k+1} = x_k + RK4 step of dt`` of a continuous one, the control held
+    over each step (zero-order hold): what a sampled-data controller, a direct transcription and
+    :func:`neuralcontrol.rollout` see of ``system``. Step ``k`` starts at ``t = k dt``."""
+
+    def __init__(self, system: ControlledVectorField, dt: float):
+        self.system, self.dt = system, check_positive(dt, "dt")
+        self.n_states, self.n_controls = system.n_states, system.n_controls
+
+    def step(self, x: torch.Tensor, u: torch.Tensor, k: int, w: Optional[torch.Tensor] = None) -> torch.Tensor:
+        return rk4_step(self.system, k * self.dt, x, u, self.dt)
+
+
+def euler_maruyama(system: ControlledVectorField, x0: torch.Tensor, t: torch.Tensor, *, sigma: float,
+                   generator: torch.Generator, controller: Optional[Controller] = None,
+                   u: Optional[torch.Tensor] = None) -> torch.Tensor:
+    """Paths of ``dx = f(t, x, u) dt + sigma dW`` on the grid ``t`` by the Euler–Maruyama scheme: the noise of
+    step ``k`` has standard deviation ``sigma sqrt(t_{k+1} - t_k)``, so the paths converge to the SDE's as the
+    steps shrink. The control is ``controller(t_k, x_k)`` (closed loop) or, open loop, ``u`` of shape
+    ``(len(t) - 1, 1 or batch, m)`` held over each step. All the noise is drawn first, from ``generator``.
+    Returns ``(len(t), batch, n)``."""
+    x = check_state(x0, system.n_states, "x0")
+    t = check_time_grid(t).to(dtype=x.dtype, device=x.device)
+    sigma = check_nonnegative(sigma, "sigma")
+    if (controller is None) == (u is None):
+        raise ValueError("give exactly one of controller and u")
+    steps, (batch, n) = t.numel() - 1, x.shape
+    if u is not None and (u.dim() != 3 or u.shape[0] != steps or u.shape[1] not in (1, batch)
+                          or u.shape[2] != system.n_controls):
+        raise ValueError(f"u must have shape ({steps}, 1 or {batch}, {system.n_controls}), got {tuple(u.shape)}")
+    dt = t[1:] - t[:-1]
+    noise = sigma * dt.sqrt()[:, None, None] * torch.randn(steps, batch, n, generator=generator, dtype=x.dtype,
+                                                            device=x.device)
+    path = [x]
+    for k in range(steps):
+        u_k = controller(t[k], x) if controller is not None else u[k].expand(batch, system.n_controls)
+        x = x + system.f(t[k], x, u_k) * dt[k] + noise[k]
+        path.append(x)
+    return torch.stack(path)

@@ -197,10 +197,11 @@ class Kuramoto(ControlledVectorField):
 K_STAR_CONVENTIONS = ("paper", "dorfler", "reference_code")
 
 
-def critical_coupling(graph: Graph, omega, convention: str = "reference_code") -> float:
+def critical_coupling(graph: Graph, omega, convention: str) -> float:
     """The critical coupling ``K*`` from ``x = L^dagger omega`` (Dörfler et al. 2013).
 
-    ``convention``:
+    ``convention`` has no default: the three differ by large factors (on a 50 x 50 lattice the reference
+    code's is about 39,000 times the paper's formula), so every call says which it means.
 
     - ``"paper"``: ``max over edges |x_i - x_j|``, the paper's formula. It is the threshold of
       ``theta_i' = omega_i + K sum_j a_ij sin(...)``, without the ``1/n`` of Eq. (kuramoto2).

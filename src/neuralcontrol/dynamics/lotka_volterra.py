@@ -11,9 +11,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .continuous import ControlledVectorField
+from ..costs import ContinuousCost
+from .continuous import ControlledVectorField, Solution
 
-__all__ = ["GeneralizedLotkaVolterra"]
+__all__ = ["GeneralizedLotkaVolterra", "treatment_cost"]
 
 
 def _finite(name: str, value, shape=None) -> torch.Tensor:
@@ -48,3 +49,14 @@ class GeneralizedLotkaVolterra(ControlledVectorField):
     def f(self, t: torch.Tensor, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         b, M, eps = (a.to(x) for a in (self.b, self.M, self.eps))
         return x * (b + x @ M.T + u @ eps.T)
+
+
+def treatment_cost(treatment: Solution, after: Solution, *, species: int, mu: float, drug: int = 1) -> torch.Tensor:
+    """The paper's J6 (Eq. J6) for one treatment: the mean abundance of ``species`` from the start of
+    ``treatment`` to the end of ``after`` (the course that follows it), plus ``mu`` times the mean squared dose
+    of ``drug`` over the treatment, each by the trapezoidal rule on the solutions' grids. One value per
+    trajectory of the batch."""
+    abundance = ContinuousCost(running=lambda t, x, u: x[..., species])
+    dose = ContinuousCost(running=lambda t, x, u: u[..., drug] ** 2)
+    span, treated = after.t[-1] - treatment.t[0], treatment.t[-1] - treatment.t[0]
+    return (abundance(treatment) + abundance(after)) / span + mu * dose(treatment) / treated

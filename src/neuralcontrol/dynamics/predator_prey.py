@@ -47,7 +47,7 @@ import torch
 
 from .._checks import check_device, check_nonnegative, check_nonnegative_int, check_positive_int
 
-__all__ = ["PredatorPreyABM", "ABMState"]
+__all__ = ["PredatorPreyABM", "ABMState", "reached_means", "j2_loss"]
 
 X, Y, HEADING, ENERGY, REPLICA = range(5)
 EXACT_FLOAT32 = 2**24  # every integer below this is exact in float32
@@ -460,3 +460,22 @@ class PredatorPreyABM:
         keep = torch.ones(pool.shape[1], dtype=torch.bool, device=pool.device)
         keep[cand[rank < k[rc]]] = False
         return pool.index_select(1, keep.nonzero().squeeze(1))
+
+
+# ----------------------------------------------------------------------------- the paper's cost J2
+def reached_means(x: torch.Tensor, last: int = 100) -> torch.Tensor:
+    """Eqs. (reached_prey, reached_predators): the mean of each replica's ``x`` over its last
+    ``last`` steps (``T'``); ``x`` is ``(steps+1, replicas, 2)``, the result ``(replicas, 2)``."""
+    last = check_positive_int(last, "last")
+    if x.shape[0] - 1 < last:
+        raise ValueError(f"last={last} exceeds the {x.shape[0] - 1} steps of x")
+    return x[-last:].mean(0)
+
+
+def j2_loss(means: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Eq. (loss), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
+    ``(..., replicas, 2)``: the loss of the expected reached state, one value per leading index."""
+    if not torch.is_tensor(means) or means.dim() < 2 or means.shape[-1] != 2:
+        raise ValueError(f"means must have shape (..., replicas, 2), got {tuple(getattr(means, 'shape', ()))}")
+    targets = torch.as_tensor(targets, dtype=means.dtype, device=means.device)
+    return ((means.mean(-2) - targets) ** 2).sum(-1)

@@ -7,17 +7,16 @@ from dataclasses import dataclass, field
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import scipy.optimize
 import torch
 from torch import nn
 
-from ..baselines import DirectResult, SweepResult, beverton_holt_sweep, direct_optimum
+from ..baselines import DirectResult, SweepResult, best_constant_control, beverton_holt_sweep, direct_optimum
 from ..controllers import NNC, NNCEnsemble, SigmoidBound
 from ..dynamics import BevertonHolt, harvest_benefit, rollout
 from ..plotting import COLORS
 from ..training import TrainResult, seed_everything, train, trajectory_loss
 
-__all__ = ["Setup", "NNCConfig", "Solution", "solve", "fit_nnc", "seed_study", "best_losses", "x0_sweep", "best_constant_harvest",
+__all__ = ["Setup", "NNCConfig", "Comparison", "compare_methods", "train_nnc", "seed_study", "best_losses", "x0_sweep", "best_constant_harvest",
            "plot_population_and_control", "plot_x0_sweep"]
 
 
@@ -66,7 +65,9 @@ class NNCConfig:
 
 
 @dataclass
-class Solution:
+class Comparison:
+    """The three solutions of Fig. 2: the Pontryagin sweep, the direct optimum, the trained NNC and its trajectory."""
+
     sweep: SweepResult
     direct: DirectResult
     nnc: TrainResult
@@ -75,7 +76,7 @@ class Solution:
     J_nnc: float = float("nan")
 
 
-def fit_nnc(setup: Setup, config: NNCConfig = NNCConfig(), seed: int = 0, progress: bool = False) -> TrainResult:
+def train_nnc(setup: Setup, config: NNCConfig = NNCConfig(), seed: int = 0, progress: bool = False) -> TrainResult:
     """Train the open-loop NNC on ``-J1`` from ``setup.x0``; the best model is kept. ``seed`` is set before
     the network is built, so it alone reproduces the run."""
     loss = trajectory_loss(setup.system, setup.J1, setup.initial_state(), setup.T, maximize=True)
@@ -83,16 +84,17 @@ def fit_nnc(setup: Setup, config: NNCConfig = NNCConfig(), seed: int = 0, progre
                  optimizer=config.optimizer, seed=seed, progress=progress, description="Beverton-Holt NNC")
 
 
-def solve(setup: Setup = Setup(), config: NNCConfig = NNCConfig(), seed: int = 0, progress: bool = False) -> Solution:
+def compare_methods(setup: Setup = Setup(), config: NNCConfig = NNCConfig(), seed: int = 0,
+                    progress: bool = False) -> Comparison:
     """The three solutions of Fig. 2: Pontryagin sweep, direct L-BFGS-B optimum and the NNC."""
-    sweep = beverton_holt_sweep(setup.system, setup.x0, setup.T, setup.gamma, setup.c)
+    sweep = beverton_holt_sweep(setup.system, setup.x0, setup.T, gamma=setup.gamma, c=setup.c)
     direct = direct_optimum(setup.system, setup.J1, setup.initial_state(), setup.T, maximize=True)
-    fit = fit_nnc(setup, config, seed, progress)
+    fit = train_nnc(setup, config, seed, progress)
     with torch.no_grad():
         u = fit.best_model.schedule(setup.T)[:, None, :]
         x, u = rollout(setup.system, setup.initial_state(), setup.T, u=u)
         J = float(setup.J1(x, u))
-    return Solution(sweep=sweep, direct=direct, nnc=fit, nnc_u=u[:, 0, 0], nnc_x=x[:, 0, 0], J_nnc=J)
+    return Comparison(sweep=sweep, direct=direct, nnc=fit, nnc_u=u[:, 0, 0], nnc_x=x[:, 0, 0], J_nnc=J)
 
 
 def seed_study(setup: Setup, configs: dict[str, NNCConfig], seeds: range, J_star: float) -> pd.DataFrame:
@@ -106,7 +108,7 @@ def seed_study(setup: Setup, configs: dict[str, NNCConfig], seeds: range, J_star
 
 
 def best_losses(setup: Setup, config: NNCConfig, seeds) -> list[float]:
-    """The best training loss ``-J1`` of :func:`fit_nnc` for each seed, every seed trained at once as one
+    """The best training loss ``-J1`` of :func:`train_nnc` for each seed, every seed trained at once as one
     :class:`~neuralcontrol.controllers.NNCEnsemble` (each member built after its own seed; the same losses
     as one run per seed, up to the rounding of batched products)."""
     members = []
@@ -130,21 +132,14 @@ def best_losses(setup: Setup, config: NNCConfig, seeds) -> list[float]:
 def best_constant_harvest(setup: Setup) -> float:
     """The largest J1 reachable with one harvest fraction for all k: what a collapsed NNC can reach."""
 
-    def minus_J(u: float) -> float:
-        x, us = rollout(setup.system, setup.initial_state(), setup.T,
-                        u=torch.full((setup.T, 1, 1), u, dtype=torch.float64))
-        return -float(setup.J1(x, us))
-
-    result = scipy.optimize.minimize_scalar(minus_J, bounds=(0.0, 1.0), method="bounded",
-                                            options={"xatol": 1e-12})
-    return -float(result.fun)
+    return best_constant_control(setup.system, setup.J1, setup.initial_state(), setup.T, maximize=True)[1]
 
 
 def x0_sweep(setup: Setup, x0s: list[float]) -> tuple[pd.DataFrame, dict[float, SweepResult]]:
     """Sweep and direct optimum for each initial population; their J1 must agree."""
     rows, sweeps = [], {}
     for x0 in x0s:
-        sweep = beverton_holt_sweep(setup.system, x0, setup.T, setup.gamma, setup.c)
+        sweep = beverton_holt_sweep(setup.system, x0, setup.T, gamma=setup.gamma, c=setup.c)
         direct = direct_optimum(setup.system, setup.J1, setup.initial_state(x0), setup.T, maximize=True)
         sweeps[x0] = sweep
         rows.append({"x0": x0, "J1 sweep": sweep.J, "J1 direct": direct.J,
@@ -154,7 +149,7 @@ def x0_sweep(setup: Setup, x0s: list[float]) -> tuple[pd.DataFrame, dict[float, 
     return pd.DataFrame(rows).set_index("x0"), sweeps
 
 
-def plot_population_and_control(solution: Solution) -> plt.Figure:
+def plot_population_and_control(solution: Comparison) -> plt.Figure:
     """Fig. 2: (a) population x_k and (b) control u_k, optimal control against the NNC."""
     fig, (ax_x, ax_u) = plt.subplots(1, 2)
     T = solution.sweep.u.shape[0]

@@ -12,12 +12,12 @@ import torch
 from torch import nn
 
 from ..controllers import ClampBound, NODEC, SigmoidBound
-from ..costs import ContinuousCost
 from ..dynamics import BlockMove, Solution, solve
+from ..dynamics.block_move import mechanical_work, terminal_error
 from ..plotting import COLORS
 from ..training import TrainResult, train
 
-__all__ = ["Setup", "work", "terminal_loss", "fit", "sweep", "mu_sweep", "plot_solution", "plot_sweep", "plot_mu_sweep"]
+__all__ = ["Setup", "terminal_loss", "train_nodec", "sweep", "mu_sweep", "plot_solution", "plot_sweep", "plot_mu_sweep"]
 
 ACTIVATIONS = {"ELU": nn.ELU, "ReLU": nn.ReLU}
 
@@ -61,24 +61,20 @@ class Setup:
         return solve(BlockMove(), controller, self.initial_state(), self.grid(), **self.solver)
 
 
-#: W[u, v] = int_0^T u v dt, Eq. (work)
-work = ContinuousCost(running=lambda t, x, u: u[..., 0] * x[..., 1])
-
-
 def terminal_loss(solution: Solution, setup: Setup) -> torch.Tensor:
-    """J4 = ||z(T) - z*||^2, Eq. (loss_J4)."""
-    return ((solution.x[-1, 0] - torch.tensor(setup.target, dtype=torch.float64)) ** 2).sum()
+    """J4 of the section's one trajectory (:func:`neuralcontrol.terminal_error` against ``setup.target``)."""
+    return terminal_error(solution, setup.target)[0]
 
 
-def fit(setup: Setup, model: NODEC | Callable[[], NODEC], *, epochs: int = 100, lr: float = 5e-3, mu: float = 0.0,
-        seed: int = 0) -> TrainResult:
+def train_nodec(setup: Setup, model: NODEC | Callable[[], NODEC], *, epochs: int = 100, lr: float = 5e-3,
+                mu: float = 0.0, seed: int = 0) -> TrainResult:
     """Adam on ``J4`` (``mu = 0``) or ``J5 = J4 + mu W``; the best model is kept. ``model`` is a NODEC or a
     function that builds one: then ``seed`` is set before it is built (a random initialisation)."""
 
     def loss_fn(model, epoch):
         s = setup.solve(model)
         J = terminal_loss(s, setup)
-        return J + mu * work(s)[0] if mu else J
+        return J + mu * mechanical_work(s)[0] if mu else J
 
     return train(model, loss_fn, epochs=epochs, lr=lr, seed=seed, progress=False, description="block move")
 
@@ -90,7 +86,7 @@ def sweep(setup: Setup, depths, widths, activations=("ELU", "ReLU"), *, epochs: 
     for activation in activations:
         for depth, width in [(d, 6) for d in depths] + [(1, w) for w in widths]:
             model = setup.controller(depth, width, activation)
-            result = fit(setup, model, epochs=epochs, lr=lr)
+            result = train_nodec(setup, model, epochs=epochs, lr=lr)
             rows.append({"activation": activation, "hidden layers": depth, "neurons per layer": width,
                          "neurons": depth * width, "best J4": result.best_loss, "best epoch": result.best_epoch})
     return pd.DataFrame(rows)
@@ -102,11 +98,11 @@ def mu_sweep(setup: Setup, mus, *, epochs: int = 100, lr: float = 0.1, seed: int
     a learning rate of 0.1 throws a clamped network outside [0, 2], where its gradient is zero."""
     rows = []
     for mu in mus:
-        result = fit(setup, lambda: setup.controller(8, 6, "ELU", init="kaiming", bound="sigmoid"),
-                     epochs=epochs, lr=lr, mu=mu, seed=seed)
+        result = train_nodec(setup, lambda: setup.controller(8, 6, "ELU", init="kaiming", bound="sigmoid"),
+                             epochs=epochs, lr=lr, mu=mu, seed=seed)
         with torch.no_grad():
             s = setup.solve(result.best_model)
-        rows.append({"mu": mu, "J4": float(terminal_loss(s, setup)), "W": float(work(s)[0]),
+        rows.append({"mu": mu, "J4": float(terminal_loss(s, setup)), "W": float(mechanical_work(s)[0]),
                      "max |u - 1|": float((s.u[:, 0, 0] - 1).abs().max())})
     return pd.DataFrame(rows)
 

@@ -9,6 +9,8 @@ import numpy as np
 import torch
 
 from ..conformal import conformal_intervals, conformal_rank, coverage
+from ..dynamics import CubicVelocity
+from ..dynamics.continuous import euler_maruyama
 from ..plotting import COLORS
 
 __all__ = ["noisy_trajectories", "repeated_coverage", "plot_figure14", "binomial_band"]
@@ -16,22 +18,15 @@ __all__ = ["noisy_trajectories", "repeated_coverage", "plot_figure14", "binomial
 
 def noisy_trajectories(controller, n: int, *, T: float = 2.0, steps: int = 200, x0=(0.0, 1.0),
                        sigma0: float = 0.02, sigma: float = 0.1, generator: torch.Generator) -> np.ndarray:
-    """``n`` Euler–Maruyama paths of ``dx1 = x2^3 dt + sigma dW1``, ``dx2 = u(t) dt + sigma dW2`` from
-    ``x0 + N(0, sigma0^2)``: the noise of each step has standard deviation ``sigma sqrt(dt)``, so the
-    paths converge to the SDE as the step shrinks. The NODEC is open loop, so ``u`` is evaluated once on
-    the grid and held over each step. Returns ``(n, steps + 1, 2)``."""
-    dt = T / steps
+    """The section's noisy system: ``n`` Euler–Maruyama paths (:func:`neuralcontrol.euler_maruyama`) of
+    ``dx1 = x2^3 dt + sigma dW1``, ``dx2 = u(t) dt + sigma dW2`` from ``x0 + N(0, sigma0^2)``. The NODEC is
+    open loop, so ``u`` is evaluated once on the grid and held over each step. Returns ``(n, steps + 1, 2)``."""
     t = torch.linspace(0.0, T, steps + 1, dtype=torch.float64)
     with torch.no_grad():
-        u = controller(t[:-1], None)[:, 0].to(torch.float64)
-    x = torch.tensor(x0, dtype=torch.float64) + sigma0 * torch.randn(n, 2, generator=generator, dtype=torch.float64)
-    noise = sigma * math.sqrt(dt) * torch.randn(steps, n, 2, generator=generator, dtype=torch.float64)
-    path = [x]
-    for k in range(steps):
-        drift = torch.stack([x[:, 1] ** 3, u[k].expand(n)], dim=1)
-        x = x + drift * dt + noise[k]
-        path.append(x)
-    return torch.stack(path, dim=1).numpy()
+        u = controller(t[:-1], None).to(torch.float64)[:, None, :]
+    start = torch.tensor(x0, dtype=torch.float64) + sigma0 * torch.randn(n, 2, generator=generator, dtype=torch.float64)
+    paths = euler_maruyama(CubicVelocity(), start, t, sigma=sigma, generator=generator, u=u)
+    return paths.transpose(0, 1).numpy()
 
 
 def repeated_coverage(predictor: np.ndarray, draw, alpha: float, *, repeats: int, calibration: int, test: int):

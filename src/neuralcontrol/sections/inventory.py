@@ -11,34 +11,14 @@ import pandas as pd
 import torch
 from torch import nn
 
-from ..baselines import (
-    cdi_grid_search,
-    dual_sourcing_mdp,
-    evaluate_policy,
-    optimal_base_stock,
-    solve_average_cost,
-    state_policy,
-)
-from ..controllers import NNC, BoundedInteger, CappedDualIndexPolicy, FloorPositivePart, InitialInventory
+from ..baselines import CDIGridResult, dual_sourcing_mdp, evaluate_policy, state_policy
+from ..controllers import NNC, BoundedInteger, FloorPositivePart, InitialInventory, InventoryNNC
 from ..dynamics import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period, rollout
 from ..plotting import COLORS
 from ..training import TrainResult, seed_everything, train
 
-__all__ = ["InventoryNNC", "SingleSourcingSetup", "DualSourcingSetup", "train_nnc", "policy_table",
-           "simulate", "path_costs", "cdi_exact_grid", "plot_single_sourcing", "plot_orders"]
-
-
-class InventoryNNC(nn.Module):
-    """An ordering NNC with its learned initial inventory: ``model(k, x)`` orders, ``model.initial(M)``
-    is the start state ``[I_0, 0, ..., 0]`` of ``M`` paths."""
-
-    def __init__(self, policy: NNC, initial: InitialInventory):
-        super().__init__()
-        self.policy = policy
-        self.initial = initial
-
-    def forward(self, k: int, x: torch.Tensor) -> torch.Tensor:
-        return self.policy(k, x)
+__all__ = ["SingleSourcingSetup", "DualSourcingSetup", "train_nnc", "policy_table", "exact_grid_table",
+           "plot_single_sourcing", "plot_orders"]
 
 
 @dataclass(frozen=True)
@@ -176,35 +156,11 @@ def policy_table(policy, system: SingleSourcing, inventory: range, level: int) -
                          "base-stock order": torch.relu(level - I[:, 0]).int().tolist()}).set_index("I")
 
 
-def simulate(system, policy, demands: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """States and orders of ``policy`` on given demand paths ``(T, M, 1)`` from ``x0`` ``(M, n)``."""
-    with torch.no_grad():
-        return rollout(system, x0.to(demands.dtype), demands.shape[0], controller=policy, w=demands)
-
-
-def path_costs(system, policies: dict, demands: torch.Tensor, starts: dict) -> pd.DataFrame:
-    """Mean cost per period over the same paths for each policy, with its standard error."""
-    rows = {}
-    for name, policy in policies.items():
-        x, u = simulate(system, policy, demands, starts[name])
-        per_path = average_cost_per_period(system, x, u)
-        rows[name] = {"mean cost per period": float(per_path.mean()),
-                      "standard error": float(per_path.std() / per_path.numel() ** 0.5)}
-    return pd.DataFrame(rows).T
-
-
-def cdi_exact_grid(system: DualSourcing, demand: DiscreteDemand, expedited_levels, regular_levels,
-                   regular_caps) -> pd.DataFrame:
-    """The exact long-run cost of every CDI point of the grid (sorted, best first)."""
-    mdp = dual_sourcing_mdp(system, demand)
-    rows = []
-    for s_e in expedited_levels:
-        for s_r in regular_levels:
-            for cap in regular_caps:
-                policy = state_policy(system, CappedDualIndexPolicy(system, s_e, s_r, cap))
-                cost = evaluate_policy(mdp, policy, initial_inventory=s_e).average_cost
-                rows.append({"S_e": s_e, "S_r": s_r, "cap": cap, "exact cost": cost})
-    return pd.DataFrame(rows).sort_values("exact cost", kind="stable").reset_index(drop=True)
+def exact_grid_table(result: CDIGridResult) -> pd.DataFrame:
+    """The exact CDI grid (:func:`neuralcontrol.cdi_exact_grid`) as a table, best point first."""
+    table = pd.DataFrame(result.parameters, columns=["S_e", "S_r", "cap"])
+    table["exact cost"] = result.costs
+    return table.sort_values("exact cost", kind="stable").reset_index(drop=True)
 
 
 def plot_single_sourcing(history: list[float], optimum: float, inventory: np.ndarray, orders: np.ndarray) -> plt.Figure:

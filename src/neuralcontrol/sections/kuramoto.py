@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from typing import Callable, Optional
 
@@ -21,15 +21,14 @@ from ..controllers import NODEC
 from ..dynamics.continuous import solve
 from ..dynamics.kuramoto import Graph, Kuramoto, critical_coupling, order_parameter, sync_loss
 from ..plotting import COLORS
-from ..training import TrainResult, train
+from ..training import TrainResult, smallest_lr, train
 
-__all__ = ["Instance", "nodec_controller", "NODECRun", "synchronise_nodec", "evaluate", "Evaluation",
-           "smallest_lr", "SETUPS", "Comparison", "compare_methods",
-           "train_figure12", "phases", "plot_figure12", "plot_comparison"]
+__all__ = ["Setup", "nodec_controller", "NODECRun", "train_nodec", "evaluate", "Evaluation",
+           "SETUPS", "Comparison", "compare_methods", "phases", "plot_figure12", "plot_comparison"]
 
 
 @dataclass(frozen=True)
-class Instance:
+class Setup:
     """A lattice experiment. Phases and frequencies are drawn from one generator seeded with ``seed``:
     first ``theta0`` (``N(0, theta_std)``, or with ``bimodal`` the first half of the nodes, the lattice's
     lower rows, around ``+pi/4`` and the rest around ``-pi/4``), then ``omega ~ N(0, omega_std)``.
@@ -82,52 +81,46 @@ def nodec_controller(hidden=(16, 16), init: str = "kaiming", init_value: float =
 
 @dataclass
 class NODECRun:
-    model: NODEC
-    history: list = field(default_factory=list)
-    evaluations: int = 0
-    wall: float = 0.0
-    settings: dict = field(default_factory=dict)
+    """A NODEC trained by :func:`train_nodec`: the training result, ``r(T)`` after each epoch's forward solve
+    (``order``: the last), and the vector-field evaluations of all forward solves."""
+
+    fit: TrainResult
+    orders: list[float]
+    evaluations: int
+
+    @property
+    def model(self) -> NODEC:
+        return self.fit.model
 
     @property
     def order(self) -> float:
-        return self.history[-1]["r(T)"]
+        return self.orders[-1]
 
 
-def synchronise_nodec(system: Kuramoto, theta0: torch.Tensor, T: float, model: NODEC, *, lr: float,
-                      epochs: int = 10, target_order: Optional[float] = None, method: str = "dopri5",
-                      steps: int = 200, rtol: float = 1e-7, atol: float = 1e-9,
-                      loss: Optional[Callable[[torch.Tensor], torch.Tensor]] = None) -> NODECRun:
-    """Train ``model`` by SGD on ``J8`` (default), backpropagating through the solver, as the reference
-    code does: each epoch one forward solve of ``[0, T]`` (``dopri5``, or ``rk4`` with ``steps`` equal
-    steps), and a gradient step unless ``r(T) >= target_order`` already. ``model`` is trained in place."""
-    from torchdiffeq import odeint
-
+def train_nodec(system: Kuramoto, theta0: torch.Tensor, T: float, model: NODEC, *, lr: float, epochs: int = 1,
+                target_order: Optional[float] = None, method: str = "dopri5", steps: int = 200,
+                loss: Optional[Callable[[torch.Tensor], torch.Tensor]] = None) -> NODECRun:
+    """SGD on ``J8`` (default) at ``theta(T)``, backpropagating through the solver, as the reference code does:
+    ``epochs`` gradient steps, each after a forward solve of ``[0, T]`` (``dopri5``, or ``rk4`` with ``steps``
+    equal steps), and a last forward solve that measures the result; training stops early, without a step,
+    once ``r(T) >= target_order``. ``model`` is trained in place."""
     loss = loss or (lambda th: sync_loss(system.graph, th))
     t = torch.tensor([0.0, T], dtype=theta0.dtype, device=theta0.device)
     options = {"step_size": T / steps} if method == "rk4" else None
-    count = [0]
+    orders, evaluations = [], [0]
 
-    def rhs(tk, theta):
-        count[0] += 1
-        return system.f(tk, theta, model(tk, theta))
+    def loss_fn(model, epoch):
+        s = solve(system, model, theta0, t, method=method, options=options)
+        evaluations[0] += s.evaluations
+        theta_T = s.x[-1]
+        orders.append(float(order_parameter(theta_T.detach())[0]))
+        return loss(theta_T).sum()
 
-    opt = torch.optim.SGD(model.parameters(), lr=lr)
-    history = []
-    start = time.perf_counter()
-    for epoch in range(epochs + 1):
-        opt.zero_grad(set_to_none=True)
-        theta_T = odeint(rhs, theta0, t, method=method, rtol=rtol, atol=atol, options=options)[-1]
-        J = loss(theta_T).sum()
-        r = float(order_parameter(theta_T.detach())[0])
-        history.append({"epoch": epoch, "loss": float(J.detach()), "r(T)": r})
-        if not math.isfinite(history[-1]["loss"]):
-            raise FloatingPointError(f"NODEC training diverged at epoch {epoch}; lower lr")
-        if epoch == epochs or (target_order is not None and r >= target_order):
-            break
-        J.backward()
-        opt.step()
-    return NODECRun(model=model, history=history, evaluations=count[0], wall=time.perf_counter() - start,
-                    settings={"lr": lr, "method": method, "steps": steps if method == "rk4" else None})
+    def reached(model, epoch, value):
+        return epoch == epochs or (target_order is not None and orders[-1] >= target_order)
+
+    fit = train(model, loss_fn, epochs=epochs + 1, lr=lr, optimizer="sgd", seed=None, progress=False, stop=reached)
+    return NODECRun(fit=fit, orders=orders, evaluations=evaluations[0])
 
 
 @dataclass
@@ -150,8 +143,6 @@ def evaluate(system: Kuramoto, theta0: torch.Tensor, T: float, control, *, steps
     :class:`AGMResult` (piecewise constant, integrated piece by piece so each jump falls on a step) or a
     callable ``u(t, theta)`` such as a NODEC. The energy is exact for the piecewise control and the
     trapezoidal rule on the fine grid for a smooth one."""
-    from torchdiffeq import odeint
-
     with torch.no_grad():
         if isinstance(control, AGMResult):
             per_piece = steps // len(control.u)
@@ -164,8 +155,7 @@ def evaluate(system: Kuramoto, theta0: torch.Tensor, T: float, control, *, steps
             energy = float((control.u ** 2 * (control.grid[1:] - control.grid[:-1])).sum())
         else:
             t = torch.linspace(0.0, T, points, dtype=theta0.dtype, device=theta0.device)
-            rhs = lambda tk, th: system.f(tk, th, control(tk, th))  # noqa: E731
-            theta = odeint(rhs, theta0, t, method="rk4", options={"step_size": T / steps})[:, 0]
+            theta = solve(system, control, theta0, t, method="rk4", options={"step_size": T / steps}).x[:, 0]
             t_u = torch.linspace(0.0, T, steps + 1, dtype=theta0.dtype, device=theta0.device)
             u = control(t_u, None)[:, 0]
             energy = float(torch.trapezoid(u ** 2, t_u))
@@ -173,28 +163,6 @@ def evaluate(system: Kuramoto, theta0: torch.Tensor, T: float, control, *, steps
         return Evaluation(t=t.cpu().numpy(), theta=theta.cpu().numpy(), t_u=t_u.cpu().numpy(), u=u.cpu().numpy(),
                           order=float(order_parameter(theta_T)[0]), J8=float(sync_loss(system.graph, theta_T)[0]),
                           energy=energy)
-
-
-def smallest_lr(reaches: Callable[[float], bool], start: float, *, rel_tol: float = 1e-2,
-                max_doublings: int = 40) -> float:
-    """The smallest learning rate with ``reaches(lr)`` true (``reaches`` monotone in ``lr``), to a relative
-    ``rel_tol``: doubling from ``start`` (which must not reach) to a bracket, then bisection in log space.
-    Doubling keeps every trial near the answer, where the solves are cheap (a far too large rate makes
-    the controlled system stiff)."""
-    if reaches(start):
-        raise ValueError(f"start = {start} already reaches the target; start lower")
-    low = start
-    for _ in range(max_doublings):
-        high = 2 * low
-        if reaches(high):
-            break
-        low = high
-    else:
-        raise ValueError(f"no learning rate up to {high} reaches the target")
-    while high / low > 1 + rel_tol:
-        mid = math.sqrt(low * high)
-        low, high = (low, mid) if reaches(mid) else (mid, high)
-    return high
 
 
 #: The integrator set-ups of the comparison: (method, set-up) -> how that run is configured.
@@ -217,7 +185,7 @@ class Comparison:
     controls: dict
 
 
-def compare_methods(instance: Instance, *, target_order: float = 0.9999, steps: int = 200, intervals: int = 100,
+def compare_methods(instance: Setup, *, target_order: float = 0.9999, steps: int = 200, intervals: int = 100,
                     nodecs: Optional[dict] = None, setups=tuple(SETUPS), repeats: int = 5,
                     reference_repeats: int = 3, agm_seed: int = 1, lr_tol: float = 1e-4) -> Comparison:
     """NODEC against the AGM on one instance, as the paper compares them: each method's learning rate is
@@ -239,8 +207,8 @@ def compare_methods(instance: Instance, *, target_order: float = 0.9999, steps: 
     per_piece = steps // intervals
 
     def nodec_run(net, lr, method, target=None):
-        return synchronise_nodec(system, theta0, T, nodec_controller(**net), lr=lr, epochs=1,
-                                 target_order=target, method=method, steps=steps)
+        return train_nodec(system, theta0, T, nodec_controller(**net), lr=lr, epochs=1,
+                           target_order=target, method=method, steps=steps)
 
     def agm_run(lr, integrator, target=None):
         return adjoint_gradient_method(system, theta0, T, lr=lr, iterations=1, intervals=intervals, u0=u0,
@@ -279,18 +247,6 @@ def compare_methods(instance: Instance, *, target_order: float = 0.9999, steps: 
     return Comparison(table=pd.DataFrame(rows), controls=controls)
 
 
-def train_figure12(system: Kuramoto, theta0: torch.Tensor, t: torch.Tensor, model: NODEC, loss, *, lr: float,
-                   epochs: int, checkpoint=None, progress: bool = True) -> TrainResult:
-    """SGD on ``loss(theta(T))`` through dopri5 on the grid ``t`` (the reference code's set-up for Fig. 12),
-    with the library's training loop: progress bar, best model kept, resumable from ``checkpoint``."""
-
-    def loss_fn(model, epoch):
-        return loss(solve(system, model, theta0, t, method="dopri5").x[-1]).sum()
-
-    return train(model, loss_fn, epochs=epochs, lr=lr, optimizer="sgd", seed=None, checkpoint=checkpoint,
-                 progress=progress, description="Kuramoto NODEC")
-
-
 def phases(system: Kuramoto, theta0: torch.Tensor, t: torch.Tensor, controller) -> Evaluation:
     """``theta`` on ``t`` under ``controller`` (dopri5), with r(T), J8(T); energy by the trapezoidal rule
     on ``t``."""
@@ -302,7 +258,7 @@ def phases(system: Kuramoto, theta0: torch.Tensor, t: torch.Tensor, controller) 
                           energy=float(torch.trapezoid(u ** 2, t)))
 
 
-def plot_figure12(instance: Instance, runs: dict[str, Evaluation]) -> plt.Figure:
+def plot_figure12(instance: Setup, runs: dict[str, Evaluation]) -> plt.Figure:
     """Fig. 12: phases over time (top) and the final phase map on the lattice (bottom), one column per
     run. The map's origin is the lower left, so the first half of the nodes (sent to +pi/4) is the
     lower half of the image, as in the paper's figure."""

@@ -11,17 +11,18 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ..costs import ContinuousCost
-from ..dynamics import GeneralizedLotkaVolterra, Solution, solve
+from ..dynamics import GeneralizedLotkaVolterra, Solution
+from ..dynamics.continuous import solve_piecewise
+from ..dynamics.lotka_volterra import treatment_cost
 from ..results import project_root
 
-__all__ = ["GLVData", "load_glv", "Schedule", "course", "j6", "stitch", "plot_parameters", "plot_course"]
+__all__ = ["Setup", "load_glv", "Schedule", "course", "j6", "stitch", "plot_parameters", "plot_course"]
 
 CDIF = 8  # C. difficile, the paper's x_9
 
 
 @dataclass
-class GLVData:
+class Setup:
     """Stein et al. (2013) parameters in Stein's species order, the two drugs as the columns of
     ``susceptibility`` (clindamycin, the targeted antibiotic), and initial condition 5."""
 
@@ -36,7 +37,7 @@ class GLVData:
         return GeneralizedLotkaVolterra(self.growth, self.interactions, self.susceptibility)
 
 
-def load_glv(folder: Optional[Path] = None, ic_number: int = 5, cdif_seed: float = 1e-10) -> GLVData:
+def load_glv(folder: Optional[Path] = None, ic_number: int = 5, cdif_seed: float = 1e-10) -> Setup:
     folder = Path(folder) if folder is not None else project_root() / "data" / "glv"
     species = pd.read_csv(folder / "species_parameters.csv")
     M = pd.read_csv(folder / "interaction_matrix.csv", index_col=0)
@@ -47,7 +48,7 @@ def load_glv(folder: Optional[Path] = None, ic_number: int = 5, cdif_seed: float
     x0 = ics.loc[ic_number, abbrev].to_numpy(dtype=float).copy()
     x0[CDIF] = cdif_seed
     eps = species[["clindamycin_susceptibility_eps_per_day", "targeted_antibiotic_susceptibility"]].to_numpy(float)
-    return GLVData(list(species["paper_name"]), abbrev, species["growth_rate_b_per_day"].to_numpy(float),
+    return Setup(list(species["paper_name"]), abbrev, species["growth_rate_b_per_day"].to_numpy(float),
                    M.to_numpy(float), eps, x0)
 
 
@@ -61,6 +62,10 @@ class Schedule:
     stop: float = 110.0
     end: float = 150.0
     points_per_day: int = 10
+
+    def grid(self, t0: float, t1: float) -> torch.Tensor:
+        """The output grid of one piece of the course: ``points_per_day`` points a day, both ends included."""
+        return torch.linspace(t0, t1, max(2, int(round((t1 - t0) * self.points_per_day)) + 1), dtype=torch.float64)
 
 
 class _Dosing:
@@ -83,39 +88,25 @@ class _Dosing:
         return self.doses(t)[:, None, :].expand(t.shape[0], x.shape[1], 2)
 
 
-def _segment(system, x0, t0, t1, per_day, dosing: _Dosing, solver):
-    """One piece of the course, with a dosing that is smooth on it."""
-    n = max(2, int(round((t1 - t0) * per_day)) + 1)
-    t = torch.linspace(t0, t1, n, dtype=torch.float64)
-    return solve(system, dosing, x0, t, **solver)
-
-
 def course(system: GeneralizedLotkaVolterra, x0: torch.Tensor, targeted: Optional[Callable] = None,
            schedule: Schedule = Schedule(), solver: Optional[dict] = None,
            before: Optional[list[Solution]] = None) -> list[Solution]:
-    """The whole course as four solutions, restarted at every switch of the dosing (days 0–1, 1–100,
-    100–110, 110–150), so no solver step straddles a discontinuity. ``targeted(t)`` is the targeted
-    dose at the times of a 1-D tensor ``t``, one value per time (``None``: none). ``before``: the first
-    two pieces from an earlier call (they do not depend on the targeted dose), to reuse in training."""
-    solver = dict(solver or {})
-    s = schedule
+    """The whole course as four solutions (:func:`neuralcontrol.solve_piecewise`), restarted at every switch of
+    the dosing (days 0–1, 1–100, 100–110, 110–150). ``targeted(t)`` is the targeted dose at the times of a 1-D
+    tensor ``t``, one value per time (``None``: none). ``before``: the first two pieces from an earlier call
+    (they do not depend on the targeted dose), to reuse in training."""
+    s, solver = schedule, dict(solver or {})
     if before is None:
-        first = _segment(system, x0, 0.0, s.clindamycin_until, s.points_per_day, _Dosing(1.0), solver)
-        second = _segment(system, first.x[-1], s.clindamycin_until, s.start, s.points_per_day, _Dosing(0.0), solver)
-        before = [first, second]
-    third = _segment(system, before[1].x[-1], s.start, s.stop, s.points_per_day, _Dosing(0.0, targeted), solver)
-    fourth = _segment(system, third.x[-1], s.stop, s.end, s.points_per_day, _Dosing(0.0), solver)
-    return before + [third, fourth]
+        before = solve_piecewise(system, x0, [(_Dosing(1.0), s.grid(0.0, s.clindamycin_until)),
+                                              (_Dosing(0.0), s.grid(s.clindamycin_until, s.start))], **solver)
+    after = solve_piecewise(system, before[1].x[-1], [(_Dosing(0.0, targeted), s.grid(s.start, s.stop)),
+                                                      (_Dosing(0.0), s.grid(s.stop, s.end))], **solver)
+    return list(before) + after
 
 
-def j6(pieces: list[Solution], mu: float = 0.01, schedule: Schedule = Schedule()) -> torch.Tensor:
-    """Eq. (J6): the mean C. difficile abundance over days ``start..end`` plus ``mu`` times the mean
-    squared targeted dose over ``start..stop``, both by the trapezoidal rule on the pieces' grids."""
-    s = schedule
-    cdif = ContinuousCost(running=lambda t, x, u: x[..., CDIF])
-    dose = ContinuousCost(running=lambda t, x, u: u[..., 1] ** 2)
-    third, fourth = pieces[2], pieces[3]
-    return ((cdif(third) + cdif(fourth)) / (s.end - s.start) + mu * dose(third) / (s.stop - s.start))[0]
+def j6(pieces: list[Solution], mu: float = 0.01) -> torch.Tensor:
+    """Eq. (J6) of a course (:func:`neuralcontrol.treatment_cost` of its treatment and the days after it)."""
+    return treatment_cost(pieces[2], pieces[3], species=CDIF, mu=mu)[0]
 
 
 def stitch(pieces: list[Solution]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -126,7 +117,7 @@ def stitch(pieces: list[Solution]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t.detach().numpy(), x.detach().numpy(), u.detach().numpy()
 
 
-def plot_parameters(data: GLVData) -> plt.Figure:
+def plot_parameters(data: Setup) -> plt.Figure:
     """Fig. 10: growth rates, clindamycin susceptibilities and the interaction matrix."""
     fig, axes = plt.subplots(1, 3, figsize=(10.0, 3.6), gridspec_kw={"width_ratios": [1, 1, 4]})
     n = len(data.abbrev)
@@ -146,7 +137,7 @@ def plot_parameters(data: GLVData) -> plt.Figure:
     return fig
 
 
-def plot_course(courses: dict[str, list[Solution]], data: GLVData, schedule: Schedule = Schedule()) -> plt.Figure:
+def plot_course(courses: dict[str, list[Solution]], data: Setup, schedule: Schedule = Schedule()) -> plt.Figure:
     """Fig. 11: abundances over the course for each protocol (log scale)."""
     fig, axes = plt.subplots(1, len(courses), figsize=(5.0 * len(courses), 3.8), sharey=True, squeeze=False)
     colors = plt.cm.tab20(np.linspace(0, 1, len(data.abbrev)))

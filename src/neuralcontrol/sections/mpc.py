@@ -8,23 +8,23 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
-from scipy.integrate import simpson
 from torch import nn
 
 from ..baselines.analytic import CUBIC_VELOCITY_PROBLEM, cubic_velocity_optimum
 from ..baselines.mpc import MPCResult, receding_horizon_mpc
 from ..controllers import NODEC
 from ..dynamics import CubicVelocity, Solution, solve
+from ..dynamics.cubic import control_effort
 from ..plotting import COLORS
 from ..training import TrainResult, train
 
-__all__ = ["Problem", "J10", "fit_nodec", "mpc_table", "mpc_J10", "plot_figure13", "TARGETS"]
+__all__ = ["Setup", "J10", "train_nodec", "mpc_table", "mpc_J10", "plot_figure13", "TARGETS"]
 
 TARGETS = ("trajectory", "terminal")
 
 
 @dataclass(frozen=True)
-class Problem:
+class Setup:
     """The instance, the time grid of ``points`` points on which the NODEC is solved (dopri5, float64) and
     ``J10`` integrated (Simpson's rule), and the solver tolerances."""
 
@@ -51,12 +51,11 @@ class Problem:
 
 
 def J10(solution: Solution) -> float:
-    """``4 int_0^T u^2 dt`` by Simpson's rule on the solution's grid."""
-    u = solution.u[:, 0, 0].detach().cpu().numpy()
-    return float(4 * simpson(u ** 2, x=solution.t.cpu().numpy()))
+    """J10 of the section's NODEC (:func:`neuralcontrol.control_effort`, Simpson's rule on the solution's grid)."""
+    return control_effort(solution.u[:, 0, 0], t=solution.t)
 
 
-def fit_nodec(problem: Problem, *, target: str = "terminal", epochs: tuple[int, int] = (200, 300),
+def train_nodec(problem: Setup, *, target: str = "terminal", epochs: tuple[int, int] = (200, 300),
               lr: float = 0.1, seed: int = 0, progress: bool = False) -> tuple[NODEC, TrainResult, TrainResult]:
     """The paper's two stages with Adam at ``lr``: ``epochs[0]`` on the mean squared error in ``x1``, then
     ``epochs[1]`` on the error in ``x1`` and ``x2``, each stage keeping its best model.
@@ -87,11 +86,11 @@ def fit_nodec(problem: Problem, *, target: str = "terminal", epochs: tuple[int, 
 
 
 def mpc_J10(result: MPCResult) -> float:
-    """``4 sum u_k^2 dt``: ``J10`` of the applied piecewise-constant control, exactly."""
-    return float(4 * (result.u ** 2).sum() * result.settings["dt"])
+    """J10 of the applied piecewise-constant control, exactly (:func:`neuralcontrol.control_effort`)."""
+    return control_effort(result.u[:, 0], dt=result.settings["dt"])
 
 
-def mpc_table(problem: Problem, horizons, dt: float, *, solver: str = "adam", iterations: int = 50) -> tuple[pd.DataFrame, dict]:
+def mpc_table(problem: Setup, horizons, dt: float, *, solver: str = "adam", iterations: int = 50) -> tuple[pd.DataFrame, dict]:
     """MPC for each prediction horizon (``None``: to ``T``): J10, the terminal state and the median
     time of a horizon solve; and the runs themselves."""
     rows, runs = [], {}

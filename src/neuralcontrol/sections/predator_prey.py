@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import matplotlib.pyplot as plt
@@ -11,14 +11,15 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ..abm_control import controlled_rollout, fit_linear_response, j2_loss, reached_means
+from ..baselines.predator_prey import ABMGradientCheck, RemovalGridResult
 from ..controllers.removal import RemovalNNC, removal_control
-from ..dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM
+from ..dynamics.abm_rollout import controlled_rollout
+from ..dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM, j2_loss, reached_means
 from ..plotting import COLORS
 from ..training import TrainResult, train
 
-__all__ = ["Setup", "free_run", "steady_state", "rule_comparison", "train_removal", "averaged_w", "GridResult",
-           "grid_search", "gradient_check", "Evaluation", "evaluate", "plot_snapshot",
+__all__ = ["Setup", "free_run", "steady_state", "rule_comparison", "train_removal", "averaged_w",
+           "gradient_table", "Evaluation", "evaluate", "plot_snapshot",
            "plot_realisation", "plot_training", "plot_loss_surface"]
 
 PREY, PREDATORS, RICH = 0, 1, 2
@@ -94,7 +95,7 @@ def rule_comparison(setup: Setup, variants: dict[str, dict], replicas: int, seed
 def train_removal(abm: PredatorPreyABM, bank: ABMState, A: torch.Tensor, targets: torch.Tensor, *,
                   steps: int, last: int, epochs: int, lr: float, w0=(0.005, 0.005), seed: int = 0,
                   progress: bool = False, checkpoint=None) -> tuple[TrainResult, list[tuple[float, float, float, float]]]:
-    """Adam on ``w`` through the surrogate gradient of :mod:`neuralcontrol.abm_control`.
+    """Adam on ``w`` through the surrogate gradient of :func:`neuralcontrol.controlled_rollout`.
 
     Each epoch forks every state of ``bank`` (the realisations at the control onset) under a fresh
     seed, runs ``steps`` controlled steps and takes J2 of the replica-averaged reached state. The
@@ -130,86 +131,18 @@ def averaged_w(reached: list[tuple[float, float, float, float]], last: int = 10)
     return float(w[:, 0].mean()), float(w[:, 1].mean())
 
 
-@dataclass
-class GridResult:
-    """J2 and the reached means ``(len(w1s), len(w2s), 2)`` on a grid of ``w``, for ``targets``.
-
-    ``best`` is the grid point with the lowest J2. ``response`` and ``fitted_optimum`` come from a
-    least-squares plane ``m(w) = m_0 + S w`` through all grid points' reached means: the ``w`` where the
-    plane meets the targets, far less noisy than the arg-min of a few realisations per point.
-    """
-
-    w1s: np.ndarray
-    w2s: np.ndarray
-    J: np.ndarray
-    means: np.ndarray
-    targets: np.ndarray
-    best: tuple[float, float] = field(init=False)
-    response: np.ndarray = field(init=False)
-    fitted_optimum: tuple[float, float] = field(init=False)
-
-    def __post_init__(self):
-        i, j = np.unravel_index(np.argmin(self.J), self.J.shape)
-        self.best = (float(self.w1s[i]), float(self.w2s[j]))
-        W1, W2 = np.meshgrid(self.w1s, self.w2s, indexing="ij")
-        design = np.column_stack([np.ones(W1.size), W1.ravel(), W2.ravel()])
-        coef, *_ = np.linalg.lstsq(design, self.means.reshape(-1, 2), rcond=None)
-        self.response = coef[1:].T  # S[species, i] = d m_species / d w_i
-        w = np.linalg.solve(self.response, np.asarray(self.targets, dtype=float) - coef[0])
-        self.fitted_optimum = (float(w[0]), float(w[1]))
-
-
-def grid_search(abm: PredatorPreyABM, bank: ABMState, w1s, w2s, targets: torch.Tensor, *, steps: int,
-                last: int, seed: int) -> GridResult:
-    """J2 on a grid: every grid point controls a copy of every bank state, all in one batch (one
-    tensor program, each replica with its own ``w``)."""
-    w1s, w2s = np.asarray(w1s, dtype=float), np.asarray(w2s, dtype=float)
-    grid = torch.tensor([(a, b) for a in w1s for b in w2s], dtype=torch.float64)
-    G, R = grid.shape[0], bank.replicas
-    state = bank.tile(G, seed=seed)  # replica r * G + g is bank state r under grid point g
-    w = grid.repeat(R, 1)
-    run = controlled_rollout(abm, state, lambda x: removal_control(x, w), steps)
-    means = reached_means(run.x, last).view(R, G, 2).mean(0)
-    J = ((means - targets) ** 2).sum(1)
-    shape = (len(w1s), len(w2s))
-    return GridResult(w1s, w2s, J.view(shape).numpy(), means.view(*shape, 2).numpy(), targets.numpy())
-
-
-def gradient_check(abm: PredatorPreyABM, bank: ABMState, w, A: torch.Tensor, targets: torch.Tensor, *,
-                   steps: int, last: int, h, seed: int) -> pd.DataFrame:
-    """dJ2/dw at ``w`` three ways: central finite differences of the ABM (``w_i +- h_i``, each side
-    on copies of the bank states, in one batch), the surrogate gradient with the fitted ``A``, and
-    the naive path ``A = I``. The finite differences' standard errors come from the spread over
-    the bank's replicas."""
-    w = torch.as_tensor(w, dtype=torch.float64)
-    h = torch.as_tensor(h, dtype=torch.float64)
-    R = bank.replicas
-    sides = torch.stack([w + torch.tensor([h[0], 0.0]), w - torch.tensor([h[0], 0.0]),
-                         w + torch.tensor([0.0, h[1]]), w - torch.tensor([0.0, h[1]])])
-    state = bank.tile(4, seed=seed)
-    run = controlled_rollout(abm, state, lambda x: removal_control(x, sides.repeat(R, 1)), steps)
-    m = reached_means(run.x, last).view(R, 4, 2)  # (replica, side, species)
-    mean, se = m.mean(0), m.std(0) / math.sqrt(R)
-    # response of the reached state to w_i, and the chain rule through J2 at the centre
-    dm = torch.stack([(mean[0] - mean[1]) / (2 * h[0]), (mean[2] - mean[3]) / (2 * h[1])])  # (i, species)
-    dm_se = torch.stack([(se[0] ** 2 + se[1] ** 2).sqrt() / (2 * h[0]), (se[2] ** 2 + se[3] ** 2).sqrt() / (2 * h[1])])
-    centre = (mean[0] + mean[1] + mean[2] + mean[3]) / 4
-    fd = 2 * (dm * (centre - targets)).sum(1)
-    fd_se = 2 * ((dm_se * (centre - targets)) ** 2).sum(1).sqrt()
-    rows = {"finite differences": fd.tolist(), "finite differences (s.e.)": fd_se.tolist()}
-    for name, matrix in (("surrogate, fitted A", A), ("naive, A = I", torch.eye(2, dtype=torch.float64))):
-        model = RemovalNNC(w.tolist())
-        run = controlled_rollout(abm, bank.tile(1, seed=seed + 1), model, steps, A=matrix)
-        J = j2_loss(reached_means(run.x, last), targets)
-        (grad,) = torch.autograd.grad(J, model.theta)
-        rows[name] = (grad / model.scale).tolist()
+def gradient_table(check: ABMGradientCheck) -> pd.DataFrame:
+    """The gradient check as a table: one row per estimate, its two components and, for a surrogate, its
+    cosine with the finite differences; ``attrs`` holds the response of the reached state and its s.e."""
+    rows = {"finite differences": check.finite_differences.tolist(),
+            "finite differences (s.e.)": check.finite_differences_se.tolist()}
+    rows.update({name: g.tolist() for name, g in check.surrogate.items()})
     table = pd.DataFrame(rows, index=["dJ2/dw1", "dJ2/dw2"]).T
-    fd_dir = fd / fd.norm()
-    table["cosine with finite differences"] = [
-        float(torch.tensor(r) @ fd_dir / torch.tensor(r).norm()) if "s.e." not in name else float("nan")
-        for name, r in zip(table.index, table[["dJ2/dw1", "dJ2/dw2"]].values)]
-    table.attrs["response"] = pd.DataFrame(dm.numpy(), index=["d/dw1", "d/dw2"], columns=["prey", "predators"])
-    table.attrs["response s.e."] = pd.DataFrame(dm_se.numpy(), index=["d/dw1", "d/dw2"], columns=["prey", "predators"])
+    table["cosine with finite differences"] = [check.cosine(name) if name in check.surrogate else float("nan")
+                                               for name in table.index]
+    index, columns = ["d/dw1", "d/dw2"], ["prey", "predators"]
+    table.attrs["response"] = pd.DataFrame(check.response, index=index, columns=columns)
+    table.attrs["response s.e."] = pd.DataFrame(check.response_se, index=index, columns=columns)
     return table
 
 
@@ -314,7 +247,7 @@ def plot_training(history: list[float], reached: list[tuple[float, float]], targ
     return fig
 
 
-def plot_loss_surface(grid: GridResult, trained, paper_w) -> plt.Figure:
+def plot_loss_surface(grid: RemovalGridResult, trained, paper_w) -> plt.Figure:
     """log10 J2 over the grid, with the grid optimum, the trained ``w`` and the paper's ``w``."""
     fig, ax = plt.subplots(figsize=(5.2, 4.0))
     dw1, dw2 = np.diff(grid.w1s).mean(), np.diff(grid.w2s).mean()

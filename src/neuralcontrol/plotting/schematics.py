@@ -27,7 +27,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, FancyBboxPatch, Polygon, Rectangle
 
-from .plotting import COLORS
+from . import COLORS
 
 __all__ = ["discrete_time_control", "predator_prey_controller", "continuous_time_control", "block_move"]
 

@@ -1,4 +1,4 @@
-"""Training a controller through an agent-based model that has no gradient of its own.
+"""A controlled rollout of the agent-based model that carries a gradient, though the model has none of its own.
 
 The ABM's step is a stochastic program over integers, so ``d x_{k+1} / d x_k`` does not exist. The
 paper does not say which gradient it used. Here the forward pass is the ABM exactly, and the backward
@@ -20,10 +20,10 @@ from typing import Callable, Optional
 
 import torch
 
-from ._checks import check_nonnegative_int, check_positive_int
-from .dynamics.predator_prey import ABMState, PredatorPreyABM
+from .._checks import check_nonnegative_int, check_positive_int
+from .predator_prey import ABMState, PredatorPreyABM
 
-__all__ = ["fit_linear_response", "ControlledRun", "controlled_rollout", "reached_means", "j2_loss"]
+__all__ = ["fit_linear_response", "ControlledRun", "controlled_rollout"]
 
 
 def fit_linear_response(counts: torch.Tensor, start: int = 0) -> torch.Tensor:
@@ -95,19 +95,3 @@ def controlled_rollout(
         counts.append(c)
         removed.append(r)
     return ControlledRun(x=torch.stack(xs), counts=torch.stack(counts), removed=torch.stack(removed))
-
-
-def reached_means(x: torch.Tensor, last: int = 100) -> torch.Tensor:
-    """Eqs. (reached_prey, reached_predators): the mean of each replica's ``x`` over its last
-    ``last`` steps (``T'``); ``x`` is ``(steps+1, replicas, 2)``, the result ``(replicas, 2)``."""
-    last = check_positive_int(last, "last")
-    if x.shape[0] - 1 < last:
-        raise ValueError(f"last={last} exceeds the {x.shape[0] - 1} steps of x")
-    return x[-last:].mean(0)
-
-
-def j2_loss(means: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Eq. (loss), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
-    ``(replicas, 2)``: the loss of the expected reached state."""
-    targets = torch.as_tensor(targets, dtype=means.dtype, device=means.device)
-    return ((means.mean(0) - targets) ** 2).sum()
