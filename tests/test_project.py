@@ -137,3 +137,73 @@ def test_save_figure_rejects_unstable_labels(label, tmp_path):
     with pytest.raises(ValueError, match="label"):
         nc.save_figure(fig, label, directory=tmp_path)
     plt.close(fig)
+
+
+def test_the_api_page_documents_exactly_the_public_names():
+    # book/api.md is the reference a reader searches: every name of neuralcontrol.__all__ has its entry (data
+    # under the module that defines it, for its doc comment), no entry names a top-level object that is not
+    # public, and every documented path resolves.
+    import importlib
+
+    import neuralcontrol as nc
+
+    api = (ROOT / "book" / "api.md").read_text()
+    documented = re.findall(r"\.\. auto(?:class|function|data|module):: (neuralcontrol[\w.]*)", api)
+    last = {path.rsplit(".", 1)[-1] for path in documented}
+    missing = sorted(set(nc.__all__) - {"__version__"} - last)
+    assert not missing, f"public names without an entry in book/api.md: {missing}"
+    top = {path.split(".", 1)[1] for path in documented if path.count(".") == 1}
+    assert top <= set(nc.__all__), f"book/api.md documents non-public names: {sorted(top - set(nc.__all__))}"
+    for path in documented:
+        module, _, name = path.rpartition(".")
+        try:
+            importlib.import_module(path)
+        except ImportError:
+            assert hasattr(importlib.import_module(module), name), f"book/api.md: {path} does not resolve"
+
+
+#: The package's layers, lowest first: a module imports only from layers below its own.
+LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "results"}, {"dynamics"}, {"controllers"},
+          {"baselines", "training"}, {"reproduce", "sections"}, {"__init__", "__main__"}]
+
+
+def _package_imports():
+    """(file, importing unit, imported unit) for every import between the package's top-level modules and
+    subpackages (a unit: ``training``, ``dynamics``, ...)."""
+    import ast
+
+    package = ROOT / "src" / "neuralcontrol"
+    units = {p.stem for p in package.glob("*.py")} | {p.parent.name for p in package.glob("*/__init__.py")}
+    for path in package.rglob("*.py"):
+        parts = path.relative_to(package).parts
+        source = parts[0].removesuffix(".py")
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.ImportFrom) and node.level):
+                continue
+            package_path = list(parts[:-1])[: len(parts) - node.level]  # the package the dots lead to
+            target = (package_path + (node.module or node.names[0].name).split("."))[0]
+            if target in units and target != source:
+                yield path, source, target
+
+
+def test_imports_point_one_way_down_the_layers():
+    rank = {unit: i for i, layer in enumerate(LAYERS) for unit in layer}
+    for path, source, target in _package_imports():
+        assert source in rank and target in rank, f"{path}: add {source!r} or {target!r} to LAYERS"
+        assert rank[target] < rank[source], f"{path.name}: {source} imports {target}, which is not below it"
+
+
+def test_sections_build_on_the_library_without_solvers_or_optimisers_of_their_own():
+    # the paper's instances and glue only: an ODE solver, an optimiser or a quadrature written here would be a
+    # second home for what dynamics, baselines and training do
+    import ast
+
+    forbidden = ("torch.optim", "torchdiffeq", "scipy.optimize", "scipy.integrate")
+    for path in (ROOT / "src" / "neuralcontrol" / "sections").glob("*.py"):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+                assert not any(n.startswith(f) for n in names for f in forbidden), f"{path.name} imports {names}"
+            if isinstance(node, ast.Attribute):
+                assert ast.unparse(node) not in ("torch.optim", "odeint"), f"{path.name}: {ast.unparse(node)}"
