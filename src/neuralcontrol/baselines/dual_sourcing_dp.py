@@ -32,12 +32,13 @@ from numbers import Integral
 from typing import Callable
 
 import numpy as np
+import torch
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .._checks import check_nonnegative, check_nonnegative_int, check_positive_int
-from ..dynamics.inventory import DiscreteDemand
+from ..dynamics.inventory import DiscreteDemand, holding_and_shortage
 
 __all__ = ["DualSourcingMDP", "DualSourcingPolicy", "DPResult", "PolicyEvaluation",
            "solve_average_cost", "evaluate_policy"]
@@ -103,9 +104,8 @@ class DualSourcingMDP:
 
     def expected_period_cost(self, y: np.ndarray) -> np.ndarray:
         """``G(y) = E[h max(0, y - D) + b max(0, D - y)]``, elementwise (y: stock available before demand)."""
-        after = np.asarray(y, dtype=np.float64)[..., None] - self.support
-        loss = self.holding_cost * np.maximum(after, 0) + self.shortage_cost * np.maximum(-after, 0)
-        return loss @ self.pmf
+        after = torch.as_tensor(np.asarray(y, dtype=np.float64)[..., None] - self.support)
+        return holding_and_shortage(after, self.holding_cost, self.shortage_cost).numpy() @ self.pmf
 
 
 def _digits(n_digits: int, radix: int) -> np.ndarray:

@@ -19,7 +19,8 @@ import torch
 from .._checks import check_device, check_nonnegative_int, check_positive_int
 from ..controllers.inventory_policies import CappedDualIndexPolicy
 from ..dynamics.base import rollout
-from ..dynamics.inventory import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period
+from ..dynamics.inventory import (DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period,
+                                  holding_and_shortage)
 from .dual_sourcing_dp import DualSourcingMDP, PolicyFn, evaluate_policy
 
 __all__ = ["BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",
@@ -73,8 +74,8 @@ def base_stock_cost(system: SingleSourcing, demand: DiscreteDemand, level: int) 
     the demand over ``l + 1`` periods: the cost is ``E[h (z - S)^+ + b (S - z)^+]``.
     """
     support, pmf = demand.convolve(system.l + 1)
-    excess = level - support
-    return float(np.sum(pmf * (system.h * np.maximum(excess, 0) + system.b * np.maximum(-excess, 0))))
+    excess = torch.as_tensor(level - support, dtype=torch.float64)
+    return float(np.sum(pmf * holding_and_shortage(excess, system.h, system.b).numpy()))
 
 
 def optimal_base_stock(system: SingleSourcing, demand: DiscreteDemand) -> BaseStockSolution:

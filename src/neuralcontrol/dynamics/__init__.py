@@ -3,7 +3,7 @@
 
 from .base import DiscreteTimeSystem, rollout
 from .beverton_holt import BevertonHolt, harvest_benefit
-from .inventory import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period
+from .inventory import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period, holding_and_shortage
 from .predator_prey import ABMState, PredatorPreyABM, j2_loss, reached_means
 from .abm_rollout import ControlledRun, controlled_rollout, fit_linear_response
 from .continuous import (ClosedLoop, ControlledVectorField, RK4Discretisation, Solution, euler_maruyama, rk4_step,
@@ -14,7 +14,7 @@ from .cubic import CubicVelocity, control_effort
 from .kuramoto import Graph, Kuramoto, critical_coupling, order_parameter, sync_loss, two_phase_loss
 
 __all__ = ["DiscreteTimeSystem", "rollout", "BevertonHolt", "harvest_benefit",
-           "DiscreteDemand", "SingleSourcing", "DualSourcing", "average_cost_per_period",
+           "DiscreteDemand", "SingleSourcing", "DualSourcing", "average_cost_per_period", "holding_and_shortage",
            "PredatorPreyABM", "ABMState", "reached_means", "j2_loss", "ControlledRun", "controlled_rollout",
            "fit_linear_response",
            "ControlledVectorField", "ClosedLoop", "Solution", "solve", "solve_piecewise", "rk4_step",

@@ -28,7 +28,7 @@ from .._checks import check_device, check_nonnegative, check_nonnegative_int, ch
 from ..costs import FiniteHorizonCost
 from .base import DiscreteTimeSystem
 
-__all__ = ["DiscreteDemand", "SingleSourcing", "DualSourcing", "average_cost_per_period"]
+__all__ = ["DiscreteDemand", "SingleSourcing", "DualSourcing", "average_cost_per_period", "holding_and_shortage"]
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,10 @@ class DiscreteDemand:
         return values[index]
 
 
-def _positive_part_costs(I: torch.Tensor, h: float, b: float) -> torch.Tensor:
+def holding_and_shortage(I: torch.Tensor, h: float, b: float) -> torch.Tensor:
+    """The period cost of the paper's Eq. (sourcing_loss) on the inventory ``I`` after demand:
+    ``h max(0, I) + b max(0, -I)``, elementwise. The single place J3's stage cost is written (the exact MDP
+    of :mod:`neuralcontrol.baselines.dual_sourcing_dp` takes its expectation from it)."""
     return h * torch.relu(I) + b * torch.relu(-I)
 
 
@@ -181,13 +184,13 @@ def _sourcing_cost(system, order_costs: Optional[tuple[float, float]]) -> Finite
     # The paper sets the discount gamma of Eq. (sourcing_loss) to 1; so does this cost.
     def running(x: torch.Tensor, u: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
         # x: (T, M, n) states at the start of periods 0..T-1; u: (T, M, m); k: (T, 1)
-        stock = _positive_part_costs(x[..., 0], system.h, system.b) * (k >= 1)
+        stock = holding_and_shortage(x[..., 0], system.h, system.b) * (k >= 1)
         if order_costs is None:
             return stock
         return stock + order_costs[0] * u[..., 0] + order_costs[1] * u[..., 1]
 
     def terminal(x_T: torch.Tensor) -> torch.Tensor:
-        return _positive_part_costs(x_T[:, 0], system.h, system.b)
+        return holding_and_shortage(x_T[:, 0], system.h, system.b)
 
     return FiniteHorizonCost(running=running, terminal=terminal, vectorized=True)
 
