@@ -4,6 +4,7 @@ notebook reads, and what it computes agrees with the library it assembles."""
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -173,3 +174,13 @@ def test_conformal_noisy_paths_reduce_to_euler_without_noise():
     per_entry, overall, simultaneous = cf.repeated_coverage(np.zeros(4), draw, 0.1, repeats=3, calibration=50,
                                                             test=200)
     assert per_entry.shape == (4,) and overall.shape == simultaneous.shape == (3,)
+
+
+def test_block_move_sweep_plot_draws_each_series_in_order_of_size():
+    # a line drawn back from the largest network to the smallest would cross the figure
+    rows = [{"activation": a, "hidden layers": d, "neurons per layer": w, "neurons": d * w, "best J4": 1.0 / (d * w)}
+            for a in ("ELU", "ReLU") for d, w in [(1, 6), (2, 6), (64, 6), (1, 6), (1, 48), (1, 384)]]
+    fig = bm.plot_sweep(pd.DataFrame(rows))
+    series = {line.get_label(): list(line.get_xdata()) for line in fig.axes[0].lines if "," in line.get_label()}
+    assert series["ELU, 6 per layer"] == [6, 12, 384] and series["ELU, one layer"] == [6, 48, 384]
+    assert all(x == sorted(set(x)) for x in series.values())

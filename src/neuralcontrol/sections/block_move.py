@@ -127,9 +127,14 @@ def plot_sweep(table: pd.DataFrame) -> plt.Figure:
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     styles = {("ELU", True): ("s", COLORS["nnc"]), ("ReLU", True): ("o", COLORS["baseline"]),
               ("ELU", False): ("D", COLORS["nnc"]), ("ReLU", False): ("x", COLORS["baseline"])}
-    for (activation, deep), group in table.groupby([table["activation"], table["neurons per layer"] == 6]):
-        group = group[(group["hidden layers"] > 1) | ~deep]
-        marker, color = styles[(activation, bool(deep))]
+    for (activation, deep), marker_color in styles.items():
+        rows = table[table["activation"] == activation]
+        # a network of one layer of 6 belongs to both series: the first point of the deep one, one of the wide one
+        group = rows[rows["neurons per layer"] == 6] if deep else rows[rows["hidden layers"] == 1]
+        group = group.drop_duplicates(["hidden layers", "neurons per layer"]).sort_values("neurons")
+        if group.empty:
+            continue
+        marker, color = marker_color
         label = f"{activation}, " + ("6 per layer" if deep else "one layer")
         ax.loglog(group["neurons"], group["best J4"], marker=marker, color=color, ls="-" if deep else ":",
                   mfc="none" if marker != "x" else None, label=label)

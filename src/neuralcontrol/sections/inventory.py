@@ -174,7 +174,7 @@ def plot_single_sourcing(history: list[float], optimum: float, inventory: np.nda
     ax_b.step(k, orders, where="post", color=COLORS["optimum"], label="order $q_k$")
     ax_b.plot(np.arange(len(inventory)), inventory, color=COLORS["baseline"], ls="--", label="inventory $I_k$")
     ax_b.set(xlabel="period $k$", ylabel="units", title="(b)")
-    ax_b.legend()
+    ax_b.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside the panel: the path fills it
     fig.tight_layout()
     return fig
 

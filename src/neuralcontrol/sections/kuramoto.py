@@ -262,7 +262,7 @@ def plot_figure12(instance: Setup, runs: dict[str, Evaluation]) -> plt.Figure:
     """Fig. 12: phases over time (top) and the final phase map on the lattice (bottom), one column per
     run. The map's origin is the lower left, so the first half of the nodes (sent to +pi/4) is the
     lower half of the image, as in the paper's figure."""
-    fig, axes = plt.subplots(2, len(runs), figsize=(3.3 * len(runs), 6.0), gridspec_kw={"height_ratios": [1, 1.1]},
+    fig, axes = plt.subplots(2, len(runs), figsize=(8.0, 6.0), gridspec_kw={"height_ratios": [1, 1.1]},
                              layout="constrained")
     letters = "abcdef"
     for k, (title, ev) in enumerate(runs.items()):

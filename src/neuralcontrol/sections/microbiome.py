@@ -119,7 +119,7 @@ def stitch(pieces: list[Solution]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def plot_parameters(data: Setup) -> plt.Figure:
     """Fig. 10: growth rates, clindamycin susceptibilities and the interaction matrix."""
-    fig, axes = plt.subplots(1, 3, figsize=(10.0, 3.6), gridspec_kw={"width_ratios": [1, 1, 4]})
+    fig, axes = plt.subplots(1, 3, figsize=(8.0, 4.4), gridspec_kw={"width_ratios": [1, 1, 4]})
     n = len(data.abbrev)
     panels = [(data.growth[:, None], "(a) growth rate $b_i$"),
               (data.susceptibility[:, :1], r"(b) susceptibility $\epsilon_i$"),
@@ -127,9 +127,9 @@ def plot_parameters(data: Setup) -> plt.Figure:
     for ax, (values, title) in zip(axes, panels):
         limit = np.abs(values).max()
         image = ax.imshow(values, cmap="RdBu", vmin=-limit, vmax=limit, aspect="auto")
-        ax.set_yticks(range(n), data.abbrev, fontsize=7)
+        ax.set_yticks(range(n), data.abbrev, fontsize=9)
         ax.set_xticks(range(values.shape[1]), data.abbrev if values.shape[1] == n else [""] * values.shape[1],
-                      rotation=90, fontsize=7)
+                      rotation=90, fontsize=9)
         ax.set_title(title)
         ax.grid(False)
         fig.colorbar(image, ax=ax, fraction=0.08 if values.shape[1] == 1 else 0.04)
@@ -139,16 +139,23 @@ def plot_parameters(data: Setup) -> plt.Figure:
 
 def plot_course(courses: dict[str, list[Solution]], data: Setup, schedule: Schedule = Schedule()) -> plt.Figure:
     """Fig. 11: abundances over the course for each protocol (log scale)."""
-    fig, axes = plt.subplots(1, len(courses), figsize=(5.0 * len(courses), 3.8), sharey=True, squeeze=False)
+    # two courses to a row at the book's width, so that titles, ticks and legend keep their size on the page;
+    # the legend takes the panel left free (or a row of its own)
+    rows = (len(courses) + 2) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(8.0, 3.3 * rows), squeeze=False)
+    panels = axes.ravel()
     colors = plt.cm.tab20(np.linspace(0, 1, len(data.abbrev)))
-    for ax, (title, pieces) in zip(axes[0], courses.items()):
+    for ax, (title, pieces) in zip(panels, courses.items()):
         t, x, _ = stitch(pieces)
         for i, name in enumerate(data.abbrev):
             ax.semilogy(t, np.maximum(x[:, i], 1e-12), color="k" if i == CDIF else colors[i],
                         lw=2.2 if i == CDIF else 1.0, label=name)
         ax.axvspan(schedule.start, schedule.stop, color="#dddddd", zorder=0)
-        ax.set(xlabel="time (days)", title=title, ylim=(1e-12, 20))
-    axes[0][0].set_ylabel("abundance")
-    axes[0][-1].legend(fontsize=7, ncol=2, loc="lower right")
+        ax.set(xlabel="time (days)", ylabel="abundance", title=title, ylim=(1e-12, 20))
+    legend = panels[len(courses)]
+    legend.axis("off")
+    legend.legend(*panels[0].get_legend_handles_labels(), ncol=2, loc="center", fontsize=9, frameon=False)
+    for ax in panels[len(courses) + 1:]:
+        ax.axis("off")
     fig.tight_layout()
     return fig

@@ -215,7 +215,7 @@ def plot_snapshot(abm: PredatorPreyABM, state: ABMState, replica: int = 0, windo
 def plot_realisation(counts: np.ndarray, onset: int, targets, paper_targets) -> plt.Figure:
     """Fig. 4 (b): prey, predators and rich cells over one realisation, the onset and the targets."""
     k = np.arange(counts.shape[0])
-    fig, (ax, ax_rich) = plt.subplots(1, 2, figsize=(9.0, 3.4), gridspec_kw={"width_ratios": [2, 1]})
+    fig, (ax, ax_rich) = plt.subplots(1, 2, figsize=(8.0, 3.4), gridspec_kw={"width_ratios": [2, 1]})
     ax.plot(k, counts[:, PREY], color=COLORS["baseline"], lw=1.0, label="prey $b_k$")
     ax.plot(k, counts[:, PREDATORS], color=COLORS["nnc"], lw=1.0, label="predators $c_k$")
     ax.axhline(targets[0], color=COLORS["baseline"], ls="--", lw=1.0, label=r"$\bar b^*$ (ours)")
