@@ -1,4 +1,4 @@
-"""Split conformal prediction for controlled trajectories (paper §5, Eq. (cp_quantile)).
+"""Split conformal prediction for controlled trajectories (paper §5, the paper's Eq. (51)).
 
 The predictor is the mean of ``M`` trajectories; the scores are ``|mean - calibration trajectory|`` for each
 time step and state, and each (step, state) gets its own quantile (per-step bands: they promise coverage at

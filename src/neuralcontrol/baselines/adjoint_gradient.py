@@ -1,12 +1,11 @@
-"""The adjoint-gradient method (AGM) for a global control of Kuramoto oscillators (paper Eqs.
-(optimal_kuramoto)–(AGM), Biccari & Zuazua 2020).
+"""The adjoint-gradient method (AGM) for a global control of Kuramoto oscillators (paper Eqs. (36)–(37), Biccari & Zuazua 2020).
 
 The control is piecewise constant on ``intervals`` equal pieces of ``[0, T]``. One iteration:
 
 1. forward solve of ``theta`` under the current ``u``;
 2. ``lambda(T) = grad J(theta(T))`` (autograd on the terminal loss only), then the backward adjoint solve
-   ``lambda' = -(K u / n) J(theta) lambda``, with ``J`` the coupling's (symmetric) Jacobian: this is Eq. (AGM);
-3. gradient ``dJ/du(t) = mu u(t) + (K / n) lambda(t) . c(theta(t))`` (Eq. (optimal_kuramoto)), averaged over
+   ``lambda' = -(K u / n) J(theta) lambda``, with ``J`` the coupling's (symmetric) Jacobian: this is the paper's Eq. (37);
+3. gradient ``dJ/du(t) = mu u(t) + (K / n) lambda(t) . c(theta(t))`` (the paper's Eq. (36)), averaged over
    each piece, and the step ``u <- u - lr * gradient``.
 
 Three integrator set-ups, so the method's cost can be separated from its solver's:
@@ -194,7 +193,7 @@ def adjoint_gradient_method(
         system: a :class:`~neuralcontrol.dynamics.kuramoto.Kuramoto` with a global control.
         theta0: initial phases ``(1, n)``.
         T: the horizon.
-        lr: the AGM learning rate (``eta~`` in Eq. (optimal_kuramoto)).
+        lr: the AGM learning rate (``eta~`` in the paper's Eq. (36)).
         iterations: at most this many gradient steps.
         intervals: pieces of the control.
         u0: the initial control, a constant or ``(intervals,)`` values.

@@ -14,7 +14,7 @@ J10_OPTIMUM = 1.55
 
 
 def cubic_velocity_optimum(t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """The analytic optimum, Eqs. (mpc_2_1)–(mpc_2_3): ``u* = -8 / (2 + t)^3``, ``x2* = 4 / (2 + t)^2``,
+    """The analytic optimum, the paper's Eqs. (44)–(46): ``u* = -8 / (2 + t)^3``, ``x2* = 4 / (2 + t)^2``,
     ``x1* = 2/5 - 64 / (5 (2 + t)^5)``. Returns ``(u* (len(t),), x* (len(t), 2))``; its cost is
     ``J10* = 4 int_0^2 64 / (2 + t)^6 dt = (256 / 5)(1/32 - 1/1024) = 1.55`` exactly."""
     s = 2 + t

@@ -1,4 +1,4 @@
-"""Receding-horizon model predictive control (paper §4, Eq. (loss_mpc)).
+"""Receding-horizon model predictive control (paper §4, the paper's Eq. (47)).
 
 At each step ``t_k = k dt`` the controls ``u_0 .. u_{N-1}`` of the horizon minimise
 
@@ -42,7 +42,7 @@ def horizon_rollout(system: ControlledVectorField, t0: float, x0: torch.Tensor, 
 
 def horizon_cost(states: torch.Tensor, u: torch.Tensor, target: torch.Tensor, dt: float,
                  terminal_weight: float = 100.0, smoothing_weight: float = 10.0) -> torch.Tensor:
-    """Eq. (loss_mpc) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``."""
+    """the paper's Eq. (47) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``."""
     terminal = terminal_weight * ((states[-1] - target) ** 2).sum()
     smooth = smoothing_weight * ((u[1:] - u[:-1]) ** 2).sum()
     return terminal + smooth + dt * (u ** 2).sum()

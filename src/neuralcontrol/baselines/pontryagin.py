@@ -3,8 +3,8 @@
 For the harvested Beverton–Holt map with ``g(x) = r x / (1 + a x)``, the paper's Hamiltonian
 (sign convention ``+ lambda_k (x_{k+1} - g(x_k)(1 - u_k))``) gives, with ``lambda_{T-1} = 0``:
 
-    u_k        = (gamma^k + lambda_k) g(x_k) / (2 c),   projected onto [0, 1]      Eq. (bh_uk)
-    lambda_{k-1} = lambda_k g'(x_k) (1 - u_k) - gamma^k u_k g'(x_k)                Eq. (bv_lambdak)
+    u_k        = (gamma^k + lambda_k) g(x_k) / (2 c),   projected onto [0, 1]      the paper's Eq. (6)
+    lambda_{k-1} = lambda_k g'(x_k) (1 - u_k) - gamma^k u_k g'(x_k)                the paper's Eq. (7)
 
 The sweep alternates a forward pass for ``x``, a backward pass for ``lambda`` and a relaxed update
 ``u <- (1 - relaxation) u + relaxation u_new`` until ``max |u_new - u|`` is below ``tol``; the

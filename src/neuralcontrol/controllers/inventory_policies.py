@@ -20,7 +20,7 @@ __all__ = ["BaseStockPolicy", "CappedDualIndexPolicy", "InitialInventory", "Inve
 
 
 class BaseStockPolicy:
-    """``q_k = max(0, z - (I_k + q_{k-l} + ... + q_{k-1}))``, the paper's Eq. (optimal_base_stock)."""
+    """``q_k = max(0, z - (I_k + q_{k-l} + ... + q_{k-1}))``, the paper's Eq. (18)."""
 
     def __init__(self, system: SingleSourcing, level):
         self.system = system

@@ -1,4 +1,4 @@
-"""The two-node NNC of the paper's Eq. (control_two_node): integer removals of prey and predators."""
+"""The two-node NNC of the paper's Eq. (11): integer removals of prey and predators."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def removal_control(x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
 
 
 class RemovalNNC(nn.Module):
-    """Eq. (control_two_node) with its two parameters ``w = (w_1, w_2)``.
+    """the paper's Eq. (11) with its two parameters ``w = (w_1, w_2)``.
 
     ``w`` is stored as ``theta * scale`` so that an optimiser's step is of the size of ``w`` itself
     (the paper's ``w`` is of order 1e-2); ``model(x)`` returns the (negative) integer control.

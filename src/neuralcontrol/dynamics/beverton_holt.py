@@ -4,7 +4,7 @@
 
     J1 = sum_{k=0}^{T-1} [ gamma^k u_k r x_k / (1 + a x_k) - c u_k^2 ]   (to be maximised)
 
-The paper's Eq. (bh_j1) prints ``gamma^k x_k r x_k/(1 + a x_k)``; the harvest is ``u_k`` times the
+The paper's the paper's Eq. (4) prints ``gamma^k x_k r x_k/(1 + a x_k)``; the harvest is ``u_k`` times the
 recruitment, as in the paper's own Hamiltonian (with ``x_k`` the optimum would be ``u = 0``).
 """
 

@@ -99,7 +99,7 @@ class DiscreteDemand:
 
 
 def holding_and_shortage(I: torch.Tensor, h: float, b: float) -> torch.Tensor:
-    """The period cost of the paper's Eq. (sourcing_loss) on the inventory ``I`` after demand:
+    """The period cost of the paper's Eq. (20) on the inventory ``I`` after demand:
     ``h max(0, I) + b max(0, -I)``, elementwise. The single place J3's stage cost is written (the exact MDP
     of :mod:`neuralcontrol.baselines.dual_sourcing_dp` takes its expectation from it)."""
     return h * torch.relu(I) + b * torch.relu(-I)
@@ -129,7 +129,7 @@ class SingleSourcing(DiscreteTimeSystem):
         return x.sum(dim=1)
 
     def cost(self) -> FiniteHorizonCost:
-        """The total cost sum_k c_k of Eq. (single_sourcing_cost), written as Eq. (2).
+        """The total cost sum_k c_k of the paper's Eq. (15), written as Eq. (2).
 
         ``c_k`` charges ``I_{k+1}``: with the state at the start of each period, the holding and
         shortage cost of ``I_k`` is a running cost for ``k >= 1`` and that of ``I_T`` is terminal.
@@ -175,13 +175,13 @@ class DualSourcing(DiscreteTimeSystem):
         return torch.cat(parts, dim=1)
 
     def cost(self) -> FiniteHorizonCost:
-        """The total cost sum_k c_k of Eq. (dual_sourcing_cost), written as Eq. (2) (see
+        """The total cost sum_k c_k of the paper's Eq. (22), written as Eq. (2) (see
         :meth:`SingleSourcing.cost` for how the charge of ``c_k`` on ``I_{k+1}`` is placed)."""
         return _sourcing_cost(self, order_costs=(self.c_r, self.c_e))
 
 
 def _sourcing_cost(system, order_costs: Optional[tuple[float, float]]) -> FiniteHorizonCost:
-    # The paper sets the discount gamma of Eq. (sourcing_loss) to 1; so does this cost.
+    # The paper sets the discount gamma of the paper's Eq. (20) to 1; so does this cost.
     def running(x: torch.Tensor, u: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
         # x: (T, M, n) states at the start of periods 0..T-1; u: (T, M, m); k: (T, 1)
         stock = holding_and_shortage(x[..., 0], system.h, system.b) * (k >= 1)
@@ -196,5 +196,5 @@ def _sourcing_cost(system, order_costs: Optional[tuple[float, float]]) -> Finite
 
 
 def average_cost_per_period(system, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    """J3 of Eq. (sourcing_loss) for each trajectory: the total cost divided by ``T``, shape ``(M,)``."""
+    """J3 of the paper's Eq. (20) for each trajectory: the total cost divided by ``T``, shape ``(M,)``."""
     return system.cost()(x, u) / u.shape[0]

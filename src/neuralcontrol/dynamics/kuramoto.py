@@ -1,6 +1,6 @@
 """Kuramoto oscillators on an undirected graph with a multiplicative control (paper §3.3).
 
-    dtheta_i/dt = omega_i + (K u_i / n) sum_j a_ij sin(theta_j - theta_i)        Eqs. (kuramoto), (kuramoto2)
+    dtheta_i/dt = omega_i + (K u_i / n) sum_j a_ij sin(theta_j - theta_i)        the paper's Eqs. (31), (32)
 
 The coupling ``c_i(theta) = sum_j a_ij sin(theta_j - theta_i)`` is computed as
 ``cos(theta) * (A sin(theta)) - sin(theta) * (A cos(theta))`` with ``A`` a sparse CSR matrix, so memory and
@@ -161,7 +161,7 @@ def coupling_jvp(graph: Graph, theta: torch.Tensor, v: torch.Tensor) -> tuple[to
 
 
 class Kuramoto(ControlledVectorField):
-    """Eq. (kuramoto) with Eq. (kuramoto2): ``f(t, theta, u) = omega + (K u / n) c(theta)``.
+    """the paper's Eq. (31) with the paper's Eq. (32): ``f(t, theta, u) = omega + (K u / n) c(theta)``.
 
     Args:
         graph: the undirected network.
@@ -204,7 +204,7 @@ def critical_coupling(graph: Graph, omega, convention: str) -> float:
     code's is about 39,000 times the paper's formula), so every call says which it means.
 
     - ``"paper"``: ``max over edges |x_i - x_j|``, the paper's formula. It is the threshold of
-      ``theta_i' = omega_i + K sum_j a_ij sin(...)``, without the ``1/n`` of Eq. (kuramoto2).
+      ``theta_i' = omega_i + K sum_j a_ij sin(...)``, without the ``1/n`` of the paper's Eq. (32).
     - ``"dorfler"``: ``n`` times that, the same condition for the dynamics as written (``K/n``).
     - ``"reference_code"``: ``n x max over all pairs |x_i - x_j|``, what the paper's code
       (``calculate_critical_coupling_constant`` in asikist/nnc) computes and uses.
@@ -243,7 +243,7 @@ def critical_coupling(graph: Graph, omega, convention: str) -> float:
 
 
 def order_parameter(theta: torch.Tensor) -> torch.Tensor:
-    """``r = |(1/n) sum_j exp(i theta_j)|`` over the last dimension, Eq. (order_parameter), in O(n)."""
+    """``r = |(1/n) sum_j exp(i theta_j)|`` over the last dimension, the paper's Eq. (39), in O(n)."""
     return torch.sqrt(torch.cos(theta).mean(-1) ** 2 + torch.sin(theta).mean(-1) ** 2)
 
 
@@ -255,7 +255,7 @@ def order_parameter_pairs(theta: torch.Tensor) -> torch.Tensor:
 
 
 def sync_loss(graph: Graph, theta: torch.Tensor, *, half: bool = True) -> torch.Tensor:
-    """``J8 = (1/2) sum_ij a_ij sin^2(theta_j - theta_i)`` per batch row, Eq. (loss_kuramoto_1): each
+    """``J8 = (1/2) sum_ij a_ij sin^2(theta_j - theta_i)`` per batch row, the paper's Eq. (38): each
     undirected edge once. ``half=False`` drops the 1/2, as the paper's code does (twice the value)."""
     i, j = graph.edges.T.to(theta.device)
     per_edge = graph.weights.to(theta) * torch.sin(theta[..., j] - theta[..., i]) ** 2
@@ -266,7 +266,7 @@ def two_phase_loss(theta: torch.Tensor, upper: torch.Tensor, *, target: float = 
                    convention: str = "paper") -> torch.Tensor:
     """The two-target loss of Fig. 12 (b, e), per batch row.
 
-    ``"paper"``: ``J9 = (1/2) sum_i (|theta_i| - target)^2``, Eq. (loss_kuramoto_2): either sign will do.
+    ``"paper"``: ``J9 = (1/2) sum_i (|theta_i| - target)^2``, the paper's Eq. (41): either sign will do.
     ``"reference_code"``: ``mean over upper of (theta - target)^2 + mean over the rest of (theta + target)^2``,
     the loss the paper's code trains on: it prescribes which half goes where. ``upper`` is a boolean
     mask ``(n,)`` of the nodes sent to ``+target``.

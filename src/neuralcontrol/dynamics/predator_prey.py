@@ -473,7 +473,7 @@ def reached_means(x: torch.Tensor, last: int = 100) -> torch.Tensor:
 
 
 def j2_loss(means: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Eq. (loss), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
+    """the paper's Eq. (8), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
     ``(..., replicas, 2)``: the loss of the expected reached state, one value per leading index."""
     if not torch.is_tensor(means) or means.dim() < 2 or means.shape[-1] != 2:
         raise ValueError(f"means must have shape (..., replicas, 2), got {tuple(getattr(means, 'shape', ()))}")
