@@ -54,16 +54,19 @@ sphinx:
     - figure_downloads
     - site_fixes
     - benchmarks_table
+    - bibliography_style
   local_extensions:
     scorecard: book/_ext
     offline_mathjax: book/_ext
     figure_downloads: book/_ext
     site_fixes: book/_ext
     benchmarks_table: book/_ext
+    bibliography_style: book/_ext
   config:
     bibtex_reference_style: author_year
-    bibtex_default_style: unsrt
+    bibtex_default_style: authoryear  # book/_ext/bibliography_style.py: the list labelled as the text cites
     nb_merge_streams: true
+    nb_render_markdown_format: myst  # a cell's Markdown output (the benchmark tables) has pipe tables: CommonMark has none
     numfig: true
     suppress_warnings: ["mystnb.unknown_mime_type"]
     intersphinx_mapping: {}

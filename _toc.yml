@@ -25,9 +25,11 @@ parts:
       - file: book/conclusions
       - file: book/scorecard
       - file: book/errata
-      - file: book/bibliography
   - caption: Using the library
     chapters:
       - file: book/own_system
       - file: book/performance
       - file: book/api
+  - caption: References
+    chapters:
+      - file: book/bibliography

@@ -147,7 +147,7 @@ def _rounding(decimals: int) -> str:
 
 
 # Each tolerance comes with its reason; the reproduction tolerance says how far another machine may move the value.
-#: The registry of every recorded result: key -> the paper's value, where it appears, the quantity, and its paper and
+#: Every recorded result by key, with the paper's value, where it appears, the quantity, and its paper and
 #: reproduction tolerances with their reasons.
 PAPER_VALUES: dict[str, PaperValue] = {
     # §2.1 Beverton–Holt: the paper reports no numbers, only Fig. 2.

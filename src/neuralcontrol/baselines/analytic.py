@@ -6,7 +6,7 @@ import torch
 
 __all__ = ["cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM"]
 
-#: The test problem of §4–5: horizon, initial state, target state, and the weight of ``J10 = 4 int u^2 dt``.
+#: The horizon, initial state, target state and weight of ``J10 = 4 int u^2 dt`` of the test problem (paper §4–5).
 CUBIC_VELOCITY_PROBLEM = {"T": 2.0, "x0": (0.0, 1.0), "target": (0.3875, 0.25), "weight": 4.0}
 
 #: ``J10*``, exactly.

@@ -101,7 +101,7 @@ class DiscreteDemand:
 def holding_and_shortage(I: torch.Tensor, h: float, b: float) -> torch.Tensor:
     """The period cost of the paper's Eq. (20) on the inventory ``I`` after demand:
     ``h max(0, I) + b max(0, -I)``, elementwise. The single place J3's stage cost is written (the exact MDP
-    of :mod:`neuralcontrol.baselines.dual_sourcing_dp` takes its expectation from it)."""
+    of :func:`neuralcontrol.solve_average_cost` takes its expectation from it)."""
     return h * torch.relu(I) + b * torch.relu(-I)
 
 

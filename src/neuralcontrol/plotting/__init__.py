@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 
 __all__ = ["BOOK_STYLE", "COLORS", "use_book_style", "save_figure"]
 
-# Colours named by role, so every section draws the optimum and the learned controller alike.
+#: Colours named by role, so every section draws the optimum and the learned controller alike.
 COLORS = {
     "optimum": "#000000",
     "nnc": "#d62728",
@@ -19,6 +19,7 @@ COLORS = {
     "reference": "#7f7f7f",
 }
 
+#: The matplotlib settings of every figure in the book (:func:`neuralcontrol.use_book_style` applies them).
 BOOK_STYLE = {
     "figure.figsize": (8.0, 3.2),
     "figure.dpi": 100,
