@@ -16,7 +16,7 @@ RESULTS = ROOT / "results"
 sys.path.insert(0, str(ROOT / "tools"))
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
 from run_notebooks import section_notebooks, toc_notebooks  # noqa: E402
-from scorecard import result_anchor, scorecard_table  # noqa: E402  the book's scorecard extension
+from scorecard import is_timing, paper_order, result_anchor, scorecard_table, value_link  # noqa: E402  the book's scorecard
 
 
 def test_status_rule():
@@ -116,20 +116,28 @@ def test_results_files_match_what_their_notebooks_record():
         assert [r["key"] for r in json.loads(path.read_text())] == keys, nb.name
 
 
-def test_the_scorecard_shows_every_record_with_its_status_and_cell():
+def test_the_scorecard_shows_every_record_in_the_papers_order_with_its_status_and_cell():
     records = nc.load_results(RESULTS)
     lines, counts = scorecard_table(records)
     rows = [line for line in lines if line.startswith("| ") and "result-" in line]
-    assert len(rows) == len(records)
-    for rec, row in zip(records, rows):
+    assert len(rows) == len(records)  # each once: the results, then the wall times
+    timings = [r for r in records if is_timing(r)]
+    results = sorted([r for r in records if not is_timing(r)], key=paper_order)
+    assert timings and all(PAPER_VALUES[r["key"]].reproduction.compared is False for r in timings)
+    for rec, row in zip(results + sorted(timings, key=paper_order), rows):
         cells = [c.strip() for c in row.strip("|").split(" | ")]
-        assert cells[0] == rec["quantity"].replace("|", "\\|")
-        assert cells[5].split(":")[0] == rec["status"], (rec["key"], cells[5])
-        assert f"<{result_anchor(rec['key'])}>" in cells[6] and rec["notebook"] in cells[6]
-    tally = Counter(r["status"] for r in records)
+        assert cells[0] == rec["quantity"].replace("|", "\\|") and cells[3] == value_link(rec)
+        assert f"<{result_anchor(rec['key'])}>`" in cells[3]
+        if not is_timing(rec):
+            assert cells[5].split(" [")[0] == rec["status"], (rec["key"], cells[5])
+    sections = [paper_order(r) for r in results]
+    assert sections == sorted(sections) and sections[0] < sections[-1]
+    tally = Counter(r["status"] for r in results)  # wall times are not counted
     assert counts == {s: tally.get(s, 0) for s in STATUSES}
     with_paper = tally["reproduced"] + tally["differs"]
     assert lines[0].startswith(f"**{tally['reproduced']} of {with_paper} reproduced.**")
+    notes = [line for line in lines if line[:1].isdigit() and ". " in line]
+    assert len(notes) == sum(row.count(" [") for row in rows)  # every note marker has its note
 
 
 def test_every_difference_on_the_scorecard_gives_its_reason():

@@ -37,40 +37,74 @@ def _cell(text) -> str:
     return str(text).replace("|", "\\|")  # a bare | would end the Markdown table cell
 
 
-def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
-    """The scorecard as MyST Markdown lines (a count line, then one table row per record) and the counts.
+def value_link(record: dict) -> str:
+    """This book's value as a reference to the notebook cell that computed it."""
+    return f"{{ref}}`{_fmt(record['value'])} <{result_anchor(record['key'])}>`"
 
-    Each row gives the quantity, where the paper reports it, the paper's value, this book's, the tolerance and its
-    reason, the status (for ``differs``, with the reason from ``PAPER_VALUES`` or the record's note) and a
-    link to the cell that computed it. Raises ``ValueError`` for a malformed record or an unknown status.
+
+def paper_order(record: dict) -> tuple:
+    """Sort key: the paper's section of the record (``§2.3.1`` before ``§3.1``), then its place in its notebook."""
+    section = record["where"].split(",")[0].split()[0].lstrip("§")
+    return tuple(int(part) if part.isdigit() else 0 for part in section.split("."))
+
+
+def is_timing(record: dict) -> bool:
+    """A wall time: the registry compares it with nothing (a time on another machine is no reproduction claim)."""
+    ref = PAPER_VALUES.get(record["key"])
+    return ref is not None and ref.reproduction is not None and not ref.reproduction.compared
+
+
+def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
+    """The scorecard as MyST Markdown lines and the counts of its statuses.
+
+    A count line, then one row per result in the paper's order: the quantity, where the paper reports it, the
+    paper's value, this book's (a link to the notebook cell that computed it), the tolerance and the status; the
+    reason of a tolerance and of a difference are numbered notes below the table, so rows stay one or two lines
+    tall. Wall times follow in a table of their own and are not counted: a time measures the machine. Raises
+    ``ValueError`` for a malformed record or an unknown status.
     """
-    counts = {status: 0 for status in STATUSES}
-    rows = []
     for r in records:
         validate_record(r)
+    ordered = sorted(records, key=paper_order)  # stable: within a section, the notebook's own order
+    results, timings = [r for r in ordered if not is_timing(r)], [r for r in ordered if is_timing(r)]
+    counts = {status: 0 for status in STATUSES}
+    rows, notes = [], []
+
+    def note(text: str) -> str:
+        notes.append(text)
+        return f"[{len(notes)}]"
+
+    for r in results:
         counts[r["status"]] += 1
-        reason = f" ({r['tolerance_reason']})" if r.get("tolerance_reason") else ""
         status = r["status"]
+        tolerance = _fmt(r["tolerance"])
+        if r.get("tolerance_reason"):
+            tolerance += " " + note(f"{r['quantity']}, tolerance: {r['tolerance_reason']}")
         if status == "differs":
             ref = PAPER_VALUES.get(r["key"])
             why = (ref.why_differs if ref is not None else "") or r.get("note", "")
             if why:
-                status += f": {why}"
-        rows.append(
-            f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {_fmt(r['value'])} | "
-            f"{_fmt(r['tolerance'])}{_cell(reason)} | {_cell(status)} | "
-            f"{{ref}}`{r['notebook']} <{result_anchor(r['key'])}>` |"
-        )
+                status += " " + note(f"{r['quantity']}, why it differs: {why}")
+        rows.append(f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {value_link(r)} | "
+                    f"{_cell(tolerance)} | {_cell(status)} |")
     with_paper = counts["reproduced"] + counts["differs"]
     lines = [
         f"**{counts['reproduced']} of {with_paper} reproduced.** Of the {with_paper} numbers the paper reports that this "
         f"book recomputes, {counts['reproduced']} are reproduced within their tolerance and {counts['differs']} differ; "
-        f"{counts['no paper value']} further results have no paper value to compare with.",
+        f"{counts['no paper value']} further results have no paper value to compare with. Wall times are listed "
+        "apart and not counted.",
         "",
-        "| quantity | in the paper | paper | this book | tolerance | status | computed in |",
-        "| --- | --- | ---: | ---: | --- | --- | --- |",
+        "| quantity | in the paper | paper | this book | tolerance | status |",
+        "| --- | --- | ---: | ---: | --- | --- |",
         *rows,
+        "",
+        *[f"{i}. {_cell(text)}" for i, text in enumerate(notes, 1)],
     ]
+    if timings:
+        lines += ["", "**Wall times**, the paper's machine against this build's (not a reproduction claim):", "",
+                  "| quantity | in the paper | paper (s) | this build (s) |", "| --- | --- | ---: | ---: |",
+                  *[f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {value_link(r)} |"
+                    for r in timings]]
     return lines, counts
 
 
