@@ -239,3 +239,12 @@ def test_a_damaged_results_file_is_named(tmp_path):
     path.write_text('{"key": 1}')
     with pytest.raises(ValueError, match="list of records"):
         nc.results.read_records(path)
+
+
+def test_a_results_table_shows_each_description_whole():
+    results = nc.Results("mpc")
+    results.record("mpc.J10_mpc_slsqp", 1.9)
+    quantity = PAPER_VALUES["mpc.J10_mpc_slsqp"].quantity
+    assert len(quantity) > 50  # longer than pandas' default column width
+    table = results.table()
+    assert quantity in repr(table) and quantity in table._repr_html_()

@@ -314,15 +314,27 @@ class Results:
         return rec
 
     def table(self, digits: int = 6):
-        """The records as a pandas DataFrame, numbers as text with ``digits`` significant digits."""
+        """The records as a pandas DataFrame, numbers as text with ``digits`` significant digits; shown in a
+        notebook with every description whole (pandas would cut them at 50 characters)."""
         import pandas as pd
+
+        class WholeText(pd.DataFrame):
+            @property
+            def _constructor(self):
+                return WholeText
+
+            def _repr_html_(self) -> str:
+                return self.to_html()
+
+            def __repr__(self) -> str:
+                return self.to_string()
 
         def fmt(v):
             return "—" if v is None else f"{v:.{digits}g}"
 
         rows = [{"quantity": r["quantity"], "paper": fmt(r["paper"]), "this book": fmt(r["value"]),
                  "tolerance": fmt(r["tolerance"]), "status": r["status"]} for r in self.records]
-        return pd.DataFrame(rows, index=[r["key"] for r in self.records])
+        return WholeText(rows, index=[r["key"] for r in self.records])
 
     def save(self) -> Path:
         """Write the JSON file (sorted keys, fixed layout, so reruns give identical files).
