@@ -35,13 +35,15 @@ html-strict: setup
 
 book: notebooks html
 
-# The built book in a real browser (Debian's headless Chromium, installed when missing): fails on raw TeX, an
-# image that did not load, a broken internal link or anchor, a console error or any network request, and on a
-# notebook page without its launch and download links. Screenshots of two pages go to _build/screenshots/.
+# The built book in a real browser (Selenium driving Debian's headless Chromium and its chromedriver, installed
+# when missing): fails on a notebook page without its launch and download links, then on what a reader would see
+# broken (tools/browser_check.py lists it: untypeset TeX, raw tables and labels, small or missing images, content
+# wider than its column, broken links, console errors, any network request). Screenshots of every page, desktop
+# and phone width, go to _build/screenshots/.
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 browser-test: setup
-	@command -v chromium >/dev/null || { echo "installing chromium (apt-get)"; \
-		$(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq chromium > /dev/null; }
+	@[ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ] || { echo "installing chromium and its driver (apt-get)"; \
+		$(SUDO) apt-get update -qq && $(SUDO) apt-get install -y -qq chromium chromium-driver > /dev/null; }
 	$(PY) tools/check_site.py _build/html
 	$(PY) tools/browser_check.py --site _build/html --screenshots _build/screenshots
 

@@ -1,8 +1,8 @@
-"""tools/browser_check.py: the link/anchor checker and the raw-TeX detector, and (where Debian's
-chromium is installed) one whole run on a tiny synthetic site."""
+"""tools/browser_check.py: the text classifiers, the link/anchor checker and the log filter without a browser;
+then (where Debian's chromium, its chromedriver and selenium are installed) each check on a tiny page in one
+browser started for the module, and one whole run of the command line."""
 
 import importlib.util
-import shutil
 import struct
 import subprocess
 import sys
@@ -17,19 +17,32 @@ bc = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(bc)
 
 ORIGIN = "http://127.0.0.1:8000"
+HAS_BROWSER = bc.webdriver is not None and Path(bc.CHROMIUM).is_file() and Path(bc.CHROMEDRIVER).is_file()
+NO_BROWSER = "needs selenium, /usr/bin/chromium and /usr/bin/chromedriver"
+needs_browser = pytest.mark.skipif(not HAS_BROWSER, reason=NO_BROWSER)
 
 
-def _png() -> bytes:
-    """A valid 1×1 PNG."""
+def _png(width: int = 1, height: int = 1) -> bytes:
+    """A valid grey PNG of the given size."""
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-    header = struct.pack(">IIBBBBB", 1, 1, 8, 2, 0, 0, 0)
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    rows = (b"\x00" + b"\x80" * 3 * width) * height
     return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
-            + chunk(b"IDAT", zlib.compress(b"\x00\xff\x00\x00")) + chunk(b"IEND", b""))
+            + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b""))
+
+
+def _png_width(path: Path) -> int:
+    return struct.unpack(">I", path.read_bytes()[16:20])[0]
 
 
 def _page(body: str) -> str:
     return f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>t</title></head><body>{body}</body></html>"
+
+
+# --------------------------------------------------------------------------------------------
+# Without a browser
+# --------------------------------------------------------------------------------------------
 
 
 @pytest.fixture
@@ -80,76 +93,202 @@ def test_link_checker_details(site):
     assert len(bc.check_links(site, ORIGIN, [f"{ORIGIN}/x.html"] * 2)) == 1
 
 
-def test_pages_and_redirects(site):
+def test_pages_redirects_and_screenshot_names(site, tmp_path):
     assert bc.list_pages(site) == ["book/a.html", "book/b.html", "index.html"]
     assert bc.parse_html(site / "index.html").refresh == "book/a.html"
-    assert bc.default_screenshots(site) == ["book/a.html"]
+    assert bc.screenshot_paths(tmp_path, "book/kuramoto.html") == (
+        tmp_path / "book_kuramoto.png", tmp_path / "book_kuramoto.phone.png")
 
 
 def test_raw_tex_detector():
-    assert bc.find_raw_tex("Typeset: x = 1, and prices in $ and \\ are fine.") == []
-    found = bc.find_raw_tex("The loss \\(J = x^2\\) and\n$$y$$ and $$z$$ and \\[ a \\]")
+    assert bc.find_raw_tex("Typeset: x = 1, prices of $5 and $10, a lone \\ and $ 5 $ are fine.") == []
+    found = bc.find_raw_tex("The loss \\(J = x^2\\) and\n$$y$$ and $$z$$ and \\[ a \\] and $u_k$ with \\frac{a}{b}")
     assert [f.split(" in the rendered")[0] for f in found] == [
-        "raw TeX \\(", "raw TeX \\[", "raw TeX $$ (4×)"]
+        "raw TeX \\(", "raw TeX \\[", "raw TeX $$", "raw TeX $…$", "raw TeX command"]
+    assert found[2].startswith("raw TeX $$ in the rendered text (4×)")
     assert "The loss \\(J = x^2\\)" in found[0]
+    assert "$u_k$" in found[3] and "\\frac" in found[4]
 
 
-def test_event_findings():
-    s = "S"
-    events = [
-        {"sessionId": s, "method": "Network.requestWillBeSent",
-         "params": {"requestId": "1", "request": {"url": "https://cdn.example.org/mj.js"}}},
-        {"sessionId": s, "method": "Log.entryAdded", "params": {"entry": {
-            "level": "error", "source": "network", "url": "https://cdn.example.org/mj.js",
-            "text": "Failed to load resource"}}},
-        {"sessionId": s, "method": "Network.requestWillBeSent",
-         "params": {"requestId": "2", "request": {"url": f"{ORIGIN}/a.css"}}},
-        {"sessionId": s, "method": "Network.loadingFailed",
-         "params": {"requestId": "2", "errorText": "net::ERR_FAILED"}},
-        {"sessionId": s, "method": "Network.requestWillBeSent",
-         "params": {"requestId": "3", "request": {"url": "data:image/png;base64,AA"}}},
-        {"sessionId": s, "method": "Runtime.consoleAPICalled",
-         "params": {"type": "error", "args": [{"type": "string", "value": "boom"}]}},
-        {"sessionId": s, "method": "Runtime.consoleAPICalled",
-         "params": {"type": "log", "args": [{"type": "string", "value": "fine"}]}},
-        {"sessionId": s, "method": "Runtime.exceptionThrown", "params": {"exceptionDetails": {
-            "text": "Uncaught", "url": f"{ORIGIN}/x.js", "lineNumber": 4,
-            "exception": {"description": "TypeError: x is undefined\n    at x.js:5"}}}},
-        {"sessionId": "other", "method": "Runtime.consoleAPICalled",
-         "params": {"type": "error", "args": [{"type": "string", "value": "another tab"}]}},
+def test_pipe_table_detector():
+    assert bc.find_pipe_tables("a | b and |x| are not tables\n| one cell |") == []
+    found = bc.find_pipe_tables("Before\n| a | b |\n| --- | ---: |\n| 1 | 2 |\nafter")
+    assert found == ["Markdown pipe table left as text (3×): …| a | b |… (also: | --- | ---: |, | 1 | 2 |)"]
+    assert bc.find_pipe_tables("a --- | --- b\n--- | :---:")  # a separator row without outer pipes
+
+
+def test_label_reference_detector():
+    clean = "Eq. (3), Eqs. (3) and (4), Eq. (A.1), (the paper), (closed-loop) and fig. 2 of sec. 3 are fine."
+    assert bc.find_label_references(clean) == []
+    found = bc.find_label_references(
+        "as in Eq. (bh_j1), Eqs. (mpc_2_1) and (mpc_2_2), (Eq. mpc_loss), the\ncontrol of Eq. control_two_node;\n"
+        "see fig-beverton-holt and sec-errata")
+    assert found == ["reference printed as its label (7×): …as in Eq. (bh_j1), Eqs. (mpc_2_1) and (mpc_2_2)… "
+                     "(also: Eqs. (mpc_2_1), (mpc_2_2), Eq. mpc_loss, Eq. control_two_node, fig-beverton-holt, …)"]
+
+
+def test_reader_words():
+    assert bc.find_reader_words("tissue, issued, Issuer and nbval are fine") == []
+    found = bc.find_reader_words("A known Issue; two issues.\n# NBVAL_IGNORE_OUTPUT")
+    assert [f.split(":")[0] for f in found] == ["the word issue in the page (2×)", "an nbval marker in the page"]
+
+
+def test_log_findings():
+    console = [
+        {"level": "SEVERE", "source": "network", "message": f"{url} - Failed to load resource: {why}"}
+        for url, why in [("https://cdn.example.org/mj.js", "net::ERR_NAME_NOT_RESOLVED"),
+                         (f"{ORIGIN}/a.css", "net::ERR_FAILED"), (f"{ORIGIN}/gone.png", "404"),
+                         (f"{ORIGIN}/favicon.ico", "404"), (f"{ORIGIN}/x.json", "404")]
+    ] + [
+        {"level": "SEVERE", "source": "console-api", "message": f'{ORIGIN}/book/p.html 3:9 "boom"'},
+        {"level": "SEVERE", "source": "javascript", "message": f"{ORIGIN}/x.js 5:1 Uncaught TypeError: x"},
+        {"level": "WARNING", "source": "console-api", "message": '"just a warning"'},
     ]
-    assert bc.event_findings(events, s, ORIGIN) == [
+    network = [
+        {"method": "Network.requestWillBeSent",
+         "params": {"requestId": "1", "request": {"url": "https://cdn.example.org/mj.js"}}},
+        {"method": "Network.requestWillBeSent", "params": {"requestId": "2", "request": {"url": f"{ORIGIN}/a.css"}}},
+        {"method": "Network.loadingFailed", "params": {"requestId": "2", "errorText": "net::ERR_FAILED"}},
+        {"method": "Network.requestWillBeSent", "params": {"requestId": "3", "request": {"url": f"{ORIGIN}/b.js"}}},
+        {"method": "Network.loadingFailed", "params": {"requestId": "3", "errorText": "aborted", "canceled": True}},
+        {"method": "Network.requestWillBeSent",
+         "params": {"requestId": "4", "request": {"url": "data:image/png;base64,AA"}}},
+    ]
+    assert bc.log_findings(console, network, ORIGIN, frozenset({f"{ORIGIN}/gone.png"})) == [
         "request to another host (the book must need no network): https://cdn.example.org/mj.js",
         "failed request /a.css: net::ERR_FAILED",
-        "console.error: boom",
-        "uncaught exception (/x.js:5): TypeError: x is undefined",
+        "console error (network): /x.json - Failed to load resource: 404",
+        'console error (console-api): /book/p.html 3:9 "boom"',
+        "console error (javascript): /x.js 5:1 Uncaught TypeError: x",
     ]
 
 
-@pytest.mark.skipif(shutil.which("chromium") is None, reason="needs Debian's chromium")
-def test_whole_check_in_chromium(tmp_path):
+# --------------------------------------------------------------------------------------------
+# In the browser: one page per check, all in one browser and one server
+# --------------------------------------------------------------------------------------------
+
+COLUMN = '<article style="width: 700px">{}</article>'  # the book's text column, narrower than the window
+
+
+@pytest.fixture(scope="module")
+def browser_site(tmp_path_factory):
+    if not HAS_BROWSER:
+        pytest.skip(NO_BROWSER)
+    root = tmp_path_factory.mktemp("browser")
+    site, shots = root / "html", root / "shots"
+    (site / "book").mkdir(parents=True)
+    shots.mkdir()
+    (site / "book" / "wide.png").write_bytes(_png(1000, 20))
+    (site / "book" / "small.png").write_bytes(_png(400, 20))
+    driver = bc.start_browser(bc.CHROMIUM, bc.CHROMEDRIVER)
+    try:
+        with bc.serve(site) as origin:
+            yield bc.Checker(driver, site, origin, shots)
+    finally:
+        driver.quit()
+
+
+@pytest.fixture(scope="module")
+def check(browser_site):
+    """Write a page (its body inside the text column) and return the check's findings for it."""
+    def check_body(name: str, body: str) -> list[str]:
+        (browser_site.site / "book" / f"{name}.html").write_text(_page(COLUMN.format(body)))
+        return browser_site.check_page(f"book/{name}.html")
+    return check_body
+
+
+CLEAN = """
+<h1 id="top">A clean page</h1>
+<p>Prices of $5 and $10, Eq. (3) and <a href="#top">a link</a>; the tissue is fine.</p>
+<pre>code may say $$x$$, \\frac, | a | b |, Eq. (bh_j1) and fig-foo
+and a line much longer than the column, which code blocks may scroll for now .................................</pre>
+<p><code>$$</code> and <code>(snake_case_label)</code> in inline code</p>
+<p style="display: none">hidden: \\(x\\) and an issue</p>
+<mjx-container display="true" style="display: block; overflow-x: auto"><span>narrow equation</span></mjx-container>
+<div class="cell_output"><table><tr><td style="min-width: 1200px">a wide cell output</td></tr></table></div>
+<table><tr><td>a narrow table</td></tr></table>
+<img src="wide.png" style="width: 650px" alt="large, shown at 65 %">
+<img src="small.png" style="width: 100px" alt="small, any width">
+<img src="wide.png" loading="lazy" style="margin-top: 3000px" alt="lazy, below the first screen">
+"""
+
+
+@needs_browser
+def test_clean_page_has_no_finding_and_two_screenshots(browser_site, check):
+    assert check("clean", CLEAN) == []
+    desktop, phone = bc.screenshot_paths(browser_site.screenshots, "book/clean.html")
+    assert (_png_width(desktop), _png_width(phone)) == (1400, 390)
+    assert struct.unpack(">I", desktop.read_bytes()[20:24])[0] > 3000  # the whole page, not the first screen
+
+
+@needs_browser
+def test_raw_tex_and_pipe_table(check):
+    found = check("tex", "<p>Untypeset $$x$$ and $u_k$ and \\mathrm{d}t here.</p>"
+                         "<p>| a | b |\n| --- | ---: |\n| 1 | 2 |</p>")
+    assert [f.split(" in the rendered")[0].split(" (")[0] for f in found] == [
+        "raw TeX $$", "raw TeX $…$", "raw TeX command", "Markdown pipe table left as text"]
+
+
+@needs_browser
+def test_image_shown_too_small(check):
+    found = check("image", '<figure id="fig-x"><img src="wide.png" style="width: 300px"></figure>')
+    assert found == ["image shown at 30% of its width (300 of 1000 px), too small to read at #fig-x: /book/wide.png"]
+
+
+@needs_browser
+def test_wide_equation_and_table(check):
+    found = check("wide", """
+<div id="equation-eq-wide"><mjx-container display="true" style="display: block; overflow-x: auto">
+  <span style="display: inline-block; width: 1000px">a wide equation</span></mjx-container></div>
+<div style="overflow-x: auto"><table><tr><td style="min-width: 900px">a wide table</td></tr></table></div>
+<div class="highlight"><pre style="overflow-x: auto; white-space: pre">{}</pre></div>""".format("x" * 300))
+    assert found == [
+        "display equation wider than its box (1000 px in 700 px) at #equation-eq-wide: a wide equation",
+        "table wider than its box (906 px in 700 px): a wide table",
+    ]
+
+
+@needs_browser
+def test_reference_printed_as_label(check):
+    found = check("labels", "<p>As in Eq. (bh_j1) and (control_two_node); see fig-beverton-holt.</p>"
+                            "<pre>(code_label) and fig-in-code</pre>")
+    assert found == ["reference printed as its label (3×): …As in Eq. (bh_j1) and (control_two_node); see f… "
+                     "(also: (control_two_node), fig-beverton-holt)"]
+
+
+@needs_browser
+def test_reader_words_in_text_and_code(check):
+    found = check("words", "<p>A known issue.</p><pre># NBVAL_IGNORE_OUTPUT\nx = 1</pre>")
+    assert [f.split(":")[0] for f in found] == ["the word issue in the page", "an nbval marker in the page"]
+
+
+@needs_browser
+def test_broken_image_link_console_error_and_network(check):
+    found = check("broken", '<img src="missing.png"><a href="nowhere.html">x</a>'
+                            '<script>console.error("boom"); fetch("http://example.invalid/x").catch(() => {})</script>')
+    assert "image did not load: /book/missing.png" in found
+    assert "broken link /book/nowhere.html: no file book/nowhere.html" in found
+    assert "request to another host (the book must need no network): http://example.invalid/x" in found
+    assert any(f.startswith("console error (console-api): /book/broken.html") and '"boom"' in f for f in found)
+    assert len(found) == 4, found
+
+
+@needs_browser
+def test_command_line(tmp_path):
     site = tmp_path / "html"
     (site / "book").mkdir(parents=True)
-    (site / "book" / "pic.png").write_bytes(_png())
-    (site / "book" / "good.html").write_text(_page(
-        '<p id="p">Fine text. <a href="bad.html">next</a> <a href="#p">here</a></p>'
-        '<img src="pic.png" alt="ok" loading="lazy" style="margin-top:5000px">'
-        "<pre>code may say $$x$$ and \\(y\\)</pre><p><code>$$</code></p>"))
-    (site / "book" / "bad.html").write_text(_page(
-        "<p>Untypeset $$x$$ here.</p><img src=\"missing.png\" alt=\"gone\">"))
+    (site / "index.html").write_text('<meta http-equiv="Refresh" content="0; url=book/good.html" />')
+    (site / "book" / "good.html").write_text(_page("<p>Fine.</p>"))
+    (site / "book" / "bad.html").write_text(_page("<p>Untypeset $$x$$ here.</p>"))
     shots = tmp_path / "shots"
-    proc = subprocess.run(
-        [sys.executable, str(TOOL), "--site", str(site), "--screenshots", str(shots),
-         "--shoot", "book/good.html"],
-        capture_output=True, text=True, timeout=120)
-    out = proc.stdout
-    assert proc.returncode == 1, out + proc.stderr
-    lines = out.splitlines()
-    bad = [i for i, line in enumerate(lines) if line.startswith("book/bad.html: 2 findings")]
-    assert bad, out
-    bad = bad[0]
-    assert lines[bad + 1].strip().startswith("raw TeX $$ (2×) in the rendered text: …Untypeset $$x$$ here.")
-    assert lines[bad + 2].strip() == "image did not load: /book/missing.png"
-    assert any(line.startswith("book/good.html: ok") for line in lines), out
-    assert lines[-1].startswith("browser check: 2 pages, 2 findings"), out
-    assert (shots / "good.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    proc = subprocess.run([sys.executable, str(TOOL), "--site", str(site), "--screenshots", str(shots)],
+                          capture_output=True, text=True, timeout=120)
+    lines = proc.stdout.splitlines()
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert lines[0].startswith("book/bad.html: 1 finding (")
+    assert lines[1] == "  book/bad.html: raw TeX $$ in the rendered text (2×): …Untypeset $$x$$ here.…"
+    assert lines[2].startswith("book/good.html: ok (")
+    assert lines[3].startswith("index.html: ok (redirect to book/good.html")
+    assert lines[-1].startswith("browser check: 3 pages, 1 findings")
+    assert sorted(p.name for p in shots.iterdir()) == [
+        "book_bad.phone.png", "book_bad.png", "book_good.phone.png", "book_good.png"]

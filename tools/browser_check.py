@@ -3,76 +3,144 @@
 
     .venv/bin/python tools/browser_check.py --site _build/html --screenshots _build/screenshots
 
-For each HTML page (``_static/`` and ``_sources/`` left out) it reports:
+Each HTML page (``_static/``, ``_sources/`` and ``_images/`` left out) is served from a local server and loaded
+at 1400 px width, after MathJax has typeset it and every image (lazy ones too) has loaded. It reports:
 
-* raw TeX left in the rendered text (``\\(``, ``\\[`` or ``$$`` outside ``pre``/``code``): math
-  that MathJax did not typeset;
-* an image that did not load;
+* math left untypeset in the visible text outside code and MathJax's output: ``\\(``, ``\\[``, ``$$``,
+  ``$...$`` or a TeX command such as ``\\frac``;
+* a Markdown pipe table left as text (a line ``| a | b |`` or ``| --- | ---: |``), outside code;
+* a figure, equation or section reference printed as its label: ``Eq. (bh_j1)``, ``(control_two_node)``,
+  ``fig-beverton-holt``, outside code;
+* the word "issue(s)" or an nbval marker ``NBVAL_`` anywhere a reader sees it, code cells included;
+* an image that did not load, or one over 600 px wide shown at under 60 % of its width (too small to read);
+* a display equation or a table wider than the box that holds it (clipped, or scrolled sideways); code and
+  cell outputs may scroll (``OVERFLOW_EXEMPT``);
 * a broken internal link or anchor (target file missing, or no element with that id/name);
-* a console error (uncaught exception, ``console.error``, an error log entry such as a failed
-  resource load, a failed same-origin request);
+* a console error (uncaught exception, ``console.error``, a resource that failed to load);
 * any request to a host other than the local server: the book must need no network.
 
-Chromium is driven over the DevTools protocol on ``--remote-debugging-pipe`` (NUL-terminated JSON
-on fds 3 and 4 of the child), with the standard library only. Exit status 0 only with no findings.
+A redirect page (the book's ``index.html``) is not loaded; its target is checked as a link. Every other page
+gets two full-page screenshots under ``--screenshots``: ``book_kuramoto.png`` at 1400 px and
+``book_kuramoto.phone.png`` at 390 px. Selenium drives Debian's chromium through its chromedriver (both given
+by path, so nothing is downloaded); network requests come from Chrome's performance log. Exit status 0 only
+with no findings; each finding is one line naming its page.
 """
 
 from __future__ import annotations
 
 import argparse
 import base64
-import contextlib
-import fcntl
 import functools
 import html.parser
 import http.server
 import json
-import os
-import queue
 import re
-import shutil
-import subprocess
 import sys
-import tempfile
 import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import unquote, urljoin, urlsplit
 
-PAGE_TIMEOUT_S = 30.0
-MATHJAX_TIMEOUT_S = 20.0
+try:
+    from selenium import webdriver
+    from selenium.common.exceptions import WebDriverException
+    from selenium.webdriver.chrome.service import Service
+except ImportError:  # the pure-Python checks (and their unit tests) need no browser
+    webdriver = None
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMEDRIVER = "/usr/bin/chromedriver"
+CHROMIUM_ARGS = ["--headless=new", "--no-sandbox", "--hide-scrollbars"]
+PAGE_TIMEOUT_S = 30
 SKIP_DIRS = {"_static", "_sources", "_images"}
-RAW_TEX = ("\\(", "\\[", "$$")
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-    "--remote-debugging-pipe",
-]
+DESKTOP = {"width": 1400, "height": 1000, "deviceScaleFactor": 1, "mobile": False}
+PHONE = {"width": 390, "height": 844, "deviceScaleFactor": 1, "mobile": True}
+MAX_SHOT_HEIGHT = 60_000  # px: a taller page's screenshot stops there (the API page is 56 000 px at phone width)
+
+MIN_IMAGE_SCALE = 0.6  # shown width / natural width below which a large image's text is too small to read
+MIN_SCALED_WIDTH = 600  # px of natural width: smaller images are icons or already at their size
+OVERFLOW_TOLERANCE_PX = 3
+WIDE_CANDIDATES = 'mjx-container[display="true"], table, pre, div.cell_output'
+# Wide content inside these is not reported: the book knowingly has long code lines and wide cell outputs
+# that scroll for now. Set it to "" to report them too.
+OVERFLOW_EXEMPT = "pre, div.highlight, div.cell_output"
+
+# Text a reader never sees as such, and code (where TeX, tables and labels may be meant literally).
+HIDDEN_TEXT = "script, style, noscript, template, mjx-container"
+CODE_TEXT = "pre, code, kbd, samp"
 
 
 # --------------------------------------------------------------------------------------------
 # Pure-Python parts (unit-tested without a browser)
 # --------------------------------------------------------------------------------------------
 
+RAW_TEX = (
+    ("\\(", re.compile(r"\\\(")),
+    ("\\[", re.compile(r"\\\[")),
+    ("$$", re.compile(r"\$\$")),
+    # TeX's inline rule, as pandoc applies it: no space inside either dollar, none a digit after the closing
+    # one, so that "$5 and $10" is not math.
+    ("$…$", re.compile(r"(?<![\\$\w])\$(?=[^\s$])[^$\n]{0,200}(?<=[^\s\\])\$(?![\w$])")),
+    ("command", re.compile(r"\\[A-Za-z]{2,}")),
+)
+PIPE_TABLE = re.compile(
+    r"^[ \t]*\|(?:[^|\n]*\|){2,}[ \t]*$"  # a row: | a | b |
+    r"|^[ \t]*\|?[ \t]*:?-{3,}:?[ \t]*(?:\|[ \t]*:?-{3,}:?[ \t]*)+\|?[ \t]*$",  # a separator: | --- | ---: |
+    re.M,
+)
+LABEL_REFERENCE = re.compile(
+    # Eq. (bh_j1), Eq. bh_j1: a name where the number should be
+    r"\bEqs?\.\s*(?:\((?=[\w-]*[a-z_])[A-Za-z][\w-]*\)|[a-z][a-z0-9]*(?:[_-][a-z0-9]+)+\b)"
+    r"|(?<![\w)])\([a-z][a-z0-9]*(?:_[a-z0-9]+)+\)"  # (control_two_node): a snake_case label alone
+    r"|(?<![\w/#.-])(?:fig|sec|eq|tbl|result)-[a-z0-9]+(?:-[a-z0-9]+)*(?![\w-])"  # the book's target names
+)
+READER_WORDS = (
+    ("the word issue", re.compile(r"\bissues?\b", re.I)),
+    ("an nbval marker", re.compile(r"NBVAL_\w*")),
+)
 
-def find_raw_tex(text: str, context: int = 30) -> list[str]:
-    """One finding per kind of raw-TeX delimiter (``\\(``, ``\\[``, ``$$``) found in ``text``.
 
-    Each names how often the delimiter occurs and shows the first occurrence in context.
-    """
+def _report(what: str, text: str, matches: list[re.Match], context: int = 30) -> str:
+    """One finding for ``matches`` in ``text``: how many, the first in context, the other distinct ones."""
+    first = matches[0]
+    snippet = " ".join(text[max(0, first.start() - context) : first.end() + context].split())
+    times = f" ({len(matches)}×)" if len(matches) > 1 else ""
+    shown = dict.fromkeys(" ".join(m.group().split()) for m in matches)
+    others = list(shown)[1:]
+    also = f" (also: {', '.join(others[:5])}{', …' if len(others) > 5 else ''})" if others else ""
+    return f"{what}{times}: …{snippet}…{also}"
+
+
+def find_raw_tex(text: str) -> list[str]:
+    """One finding per kind of untypeset TeX (``\\(``, ``\\[``, ``$$``, ``$…$``, ``\\command``) in ``text``."""
     findings = []
-    for marker in RAW_TEX:
-        count = text.count(marker)
-        if not count:
-            continue
-        start = text.index(marker)
-        snippet = " ".join(text[max(0, start - context) : start + len(marker) + context].split())
-        times = f" ({count}×)" if count > 1 else ""
-        findings.append(f"raw TeX {marker}{times} in the rendered text: …{snippet}…")
+    for kind, pattern in RAW_TEX:
+        matches = list(pattern.finditer(text))
+        if matches:
+            findings.append(_report(f"raw TeX {kind} in the rendered text", text, matches))
+    return findings
+
+
+def find_pipe_tables(text: str) -> list[str]:
+    """A finding when lines of ``text`` look like a Markdown pipe table that was not rendered."""
+    matches = list(PIPE_TABLE.finditer(text))
+    return [_report("Markdown pipe table left as text", text, matches, context=0)] if matches else []
+
+
+def find_label_references(text: str) -> list[str]:
+    """A finding when ``text`` shows a reference's label (``Eq. (bh_j1)``, ``fig-foo``) instead of its number."""
+    matches = list(LABEL_REFERENCE.finditer(text))
+    return [_report("reference printed as its label", text, matches)] if matches else []
+
+
+def find_reader_words(text: str) -> list[str]:
+    """A finding per word a reader must not see (``issue``, ``NBVAL_``) in ``text``."""
+    findings = []
+    for what, pattern in READER_WORDS:
+        matches = list(pattern.finditer(text))
+        if matches:
+            findings.append(_report(f"{what} in the page", text, matches))
     return findings
 
 
@@ -164,6 +232,58 @@ def list_pages(site: Path) -> list[str]:
     return sorted(pages)
 
 
+def screenshot_paths(folder: Path, page: str) -> tuple[Path, Path]:
+    """The desktop and phone screenshots of a page: book/kuramoto.html gives book_kuramoto(.phone).png."""
+    stem = page.removesuffix(".html").replace("/", "_")
+    return folder / f"{stem}.png", folder / f"{stem}.phone.png"
+
+
+def _is_local(url: str) -> bool:
+    parts = urlsplit(url)
+    if parts.scheme not in ("http", "https", "ws", "wss"):
+        return True  # data:, blob:, about:, chrome-extension: ... are not network requests
+    return parts.hostname == "127.0.0.1"
+
+
+def log_findings(console: list[dict], network: list[dict], origin: str,
+                 bad_images: frozenset[str] = frozenset()) -> list[str]:
+    """Off-site requests, failed same-origin requests and console errors of one page.
+
+    ``console`` holds chromedriver's browser-log entries (``level``, ``source``, ``message``), ``network``
+    the DevTools events (``method``, ``params``) of its performance log. A resource reported otherwise (an
+    off-site request, an image in ``bad_images``, a failed request) is not reported again as a console error.
+    """
+    findings: list[str] = []
+
+    def add(finding: str) -> None:
+        if finding not in findings:
+            findings.append(finding)
+
+    covered = set(bad_images) | {f"{origin}/favicon.ico"}  # the favicon is the browser's own guess
+    requests: dict[str, str] = {}
+    for event in network:
+        method, p = event.get("method"), event.get("params", {})
+        if method == "Network.requestWillBeSent":
+            url = p["request"]["url"]
+            requests[p["requestId"]] = url
+            if not _is_local(url):
+                covered.add(url)
+                add(f"request to another host (the book must need no network): {url}")
+        elif method == "Network.loadingFailed":
+            url = requests.get(p["requestId"], "?")
+            if url.startswith(origin) and not p.get("canceled") and url not in covered:
+                covered.add(url)
+                add(f"failed request {url.removeprefix(origin)}: {p.get('errorText')}")
+    for entry in console:
+        if entry.get("level") != "SEVERE":
+            continue
+        message = entry.get("message", "")
+        if entry.get("source") == "network" and message.split(" - ", 1)[0] in covered:
+            continue
+        add(f"console error ({entry.get('source')}): {message.replace(origin, '')}")
+    return findings
+
+
 # --------------------------------------------------------------------------------------------
 # The local server
 # --------------------------------------------------------------------------------------------
@@ -174,8 +294,9 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
         pass
 
 
-@contextlib.contextmanager
+@contextmanager
 def serve(site: Path):
+    """Serve ``site`` on a free port of 127.0.0.1; yields the origin ``http://127.0.0.1:PORT``."""
     handler = functools.partial(_QuietHandler, directory=str(site))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     server.daemon_threads = True
@@ -190,166 +311,24 @@ def serve(site: Path):
 
 
 # --------------------------------------------------------------------------------------------
-# Chromium over the DevTools pipe
+# The browser
 # --------------------------------------------------------------------------------------------
 
-
-class CDPError(RuntimeError):
-    pass
-
-
-class Browser:
-    """A headless Chromium child and a minimal DevTools-protocol client on its pipe."""
-
-    def __init__(self, binary: str) -> None:
-        self.profile = tempfile.mkdtemp(prefix="browser-check-")
-        self.stderr = tempfile.TemporaryFile()
-        # Our ends: we write commands to cmd_w and read responses from resp_r.
-        cmd_r, cmd_w = os.pipe()
-        resp_r, resp_w = os.pipe()
-
-        def child_fds() -> None:
-            # Move both ends well above 4 first so that dup2 cannot clobber one with the other.
-            high_in = fcntl.fcntl(cmd_r, fcntl.F_DUPFD, 100)
-            high_out = fcntl.fcntl(resp_w, fcntl.F_DUPFD, 100)
-            os.dup2(high_in, 3)
-            os.dup2(high_out, 4)
-            for fd in {high_in, high_out, cmd_r, resp_w} - {3, 4}:
-                os.close(fd)
-
-        try:
-            self.proc = subprocess.Popen(
-                [binary, *CHROMIUM_FLAGS, f"--user-data-dir={self.profile}", "about:blank"],
-                stdin=subprocess.DEVNULL,
-                stdout=subprocess.DEVNULL,
-                stderr=self.stderr,
-                pass_fds=(3, 4),  # after child_fds, close_fds closes every other fd
-                preexec_fn=child_fds,
-                start_new_session=True,
-            )
-        finally:
-            os.close(cmd_r)
-            os.close(resp_w)
-        self._out = cmd_w
-        self._in = resp_r
-        self._next_id = 0
-        self._lock = threading.Lock()
-        self._responses: dict[int, dict] = {}
-        self._waiting: dict[int, threading.Event] = {}
-        self.events: queue.Queue[dict] = queue.Queue()
-        self.closed = threading.Event()
-        self._reader = threading.Thread(target=self._read, name="cdp-reader", daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        buffer = b""
-        try:
-            while True:
-                chunk = os.read(self._in, 1 << 20)
-                if not chunk:
-                    break
-                buffer += chunk
-                *messages, buffer = buffer.split(b"\0")
-                for raw in messages:
-                    message = json.loads(raw)
-                    if "id" in message:
-                        with self._lock:
-                            self._responses[message["id"]] = message
-                            waiter = self._waiting.pop(message["id"], None)
-                        if waiter:
-                            waiter.set()
-                    else:
-                        self.events.put(message)
-        except OSError:
-            pass
-        finally:
-            self.closed.set()
-            with self._lock:
-                for waiter in self._waiting.values():
-                    waiter.set()
-
-    def send(self, method: str, params: dict | None = None, session: str | None = None,
-             timeout: float = PAGE_TIMEOUT_S) -> dict:
-        """Send a command and wait for its result (CDPError on a protocol error or a timeout)."""
-        with self._lock:
-            self._next_id += 1
-            ident = self._next_id
-            waiter = self._waiting[ident] = threading.Event()
-        message = {"id": ident, "method": method, "params": params or {}}
-        if session:
-            message["sessionId"] = session
-        if self.closed.is_set():
-            raise CDPError(f"{method}: chromium has exited")
-        data = json.dumps(message).encode() + b"\0"
-        while data:
-            data = data[os.write(self._out, data):]
-        if not waiter.wait(timeout):
-            with self._lock:
-                self._waiting.pop(ident, None)
-            raise CDPError(f"{method}: no answer within {timeout:.0f} s")
-        with self._lock:
-            response = self._responses.pop(ident, None)
-        if response is None:
-            raise CDPError(f"{method}: chromium has exited")
-        if "error" in response:
-            raise CDPError(f"{method}: {response['error'].get('message')}")
-        return response.get("result", {})
-
-    def drain(self) -> list[dict]:
-        out = []
-        while True:
-            try:
-                out.append(self.events.get_nowait())
-            except queue.Empty:
-                return out
-
-    def wait_event(self, predicate, deadline: float, sink: list[dict]) -> dict | None:
-        """Collect events into ``sink`` until one satisfies ``predicate`` (None at the deadline)."""
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0 or self.closed.is_set() and self.events.empty():
-                return None
-            try:
-                event = self.events.get(timeout=min(remaining, 0.5))
-            except queue.Empty:
-                continue
-            sink.append(event)
-            if predicate(event):
-                return event
-
-    def stderr_tail(self, n: int = 2000) -> str:
-        self.stderr.seek(0)
-        return self.stderr.read().decode(errors="replace")[-n:]
-
-    def close(self) -> None:
-        with contextlib.suppress(Exception):
-            if self.proc.poll() is None and not self.closed.is_set():
-                self.send("Browser.close", timeout=5)
-        with contextlib.suppress(Exception):
-            self.proc.wait(timeout=5)
-        if self.proc.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(self.proc.pid, 9)  # its own session: the group is chromium's alone
-            with contextlib.suppress(Exception):
-                self.proc.wait(timeout=5)
-        for fd in (self._out, self._in):
-            with contextlib.suppress(OSError):
-                os.close(fd)
-        self.stderr.close()
-        shutil.rmtree(self.profile, ignore_errors=True)
-
-
-# JavaScript run in each page after the load event (and MathJax).
 WAIT_MATHJAX_JS = """
-(window.MathJax && MathJax.startup && MathJax.startup.promise)
-  ? MathJax.startup.promise.then(() => true) : true
+return (window.MathJax && MathJax.startup && MathJax.startup.promise)
+  ? MathJax.startup.promise.then(() => true) : true;
 """
 
+NEXT_FRAME_JS = "return new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));"
+
+# Run once a page has loaded and MathJax is done; arguments[0] carries the thresholds and selectors.
 INSPECT_JS = r"""
-(async () => {
+const o = arguments[0];
+return (async () => {
+  // Every image, lazy ones too, loaded (or failed) and decoded before anything is measured.
   const imgs = Array.from(document.images);
   for (const img of imgs) if (img.loading === 'lazy') img.loading = 'eager';
-  const badImages = [];
+  const decoded = new Map();
   await Promise.all(imgs.map(async (img) => {
     if (!img.complete) {
       await new Promise((r) => {
@@ -358,253 +337,241 @@ INSPECT_JS = r"""
         setTimeout(r, 10000);
       });
     }
-    let decoded = true;
-    try { await img.decode(); } catch (e) { decoded = false; }
+    try { await img.decode(); decoded.set(img, true); } catch (e) { decoded.set(img, false); }
+  }));
+  await document.fonts.ready;
+
+  const badImages = [], smallImages = [];
+  for (const img of imgs) {
     const src = img.currentSrc || img.src || img.getAttribute('src') || '';
     const svg = /\.svg(\?|#|$)/i.test(src) || src.startsWith('data:image/svg');
-    if (!img.complete || !decoded || (img.naturalWidth === 0 && !svg)) {
+    if (!img.complete || !decoded.get(img) || (img.naturalWidth === 0 && !svg)) {
       badImages.push(src ? src : '<img> without src: ' + img.outerHTML.slice(0, 120));
+    } else if (img.naturalWidth > o.minScaledWidth && img.clientWidth > 0
+               && img.clientWidth < o.minImageScale * img.naturalWidth) {
+      const near = img.closest('[id]');
+      smallImages.push({src, id: near ? near.id : '', shown: img.clientWidth, natural: img.naturalWidth});
     }
-  }));
-  const skip = 'pre, code, script, style, noscript, template, textarea, mjx-container';
-  const parts = [];
+  }
+
+  // Wide content: wider than the nearest box that clips or scrolls it, or than the article column.
+  const clips = (e) => getComputedStyle(e).overflowX !== 'visible';
+  const holder = (el) => {
+    const column = el.closest('article') || document.body;
+    for (let p = el.parentElement; p && p !== column; p = p.parentElement) if (clips(p)) return p;
+    return column;
+  };
+  const tex = new Map();
+  try { for (const item of MathJax.startup.document.math) tex.set(item.typesetRoot, item.math); } catch (e) {}
+  const describe = (el) => {
+    const near = el.closest('[id]');
+    const text = (tex.get(el) || el.textContent || '').replace(/\s+/g, ' ').trim().slice(0, 70);
+    const kind = el.matches('mjx-container') ? 'display equation' : el.localName === 'table' ? 'table'
+               : 'code or cell output';
+    return {kind, id: near ? near.id : '', text};
+  };
+  const wide = [];
+  for (const el of document.querySelectorAll(o.wideCandidates)) {
+    if (o.exempt && el.closest(o.exempt)) continue;
+    if (!el.checkVisibility()) continue;
+    const box = holder(el);
+    const content = Math.max(el.scrollWidth, Math.round(el.getBoundingClientRect().width));
+    const room = clips(el) ? Math.min(el.clientWidth, box.clientWidth) : box.clientWidth;
+    if (content > room + o.tolerance) wide.push({...describe(el), content, room});
+  }
+
+  // The visible text, a line break between blocks: all of it, and the prose (code left out).
+  const visible = new Map(), blocks = new Map();
+  const isVisible = (el) => {
+    if (!visible.has(el)) visible.set(el, el.checkVisibility({visibilityProperty: true}));
+    return visible.get(el);
+  };
+  const blockOf = (el) => {
+    if (!blocks.has(el)) {
+      const inline = el.parentElement && getComputedStyle(el).display === 'inline';
+      blocks.set(el, inline ? blockOf(el.parentElement) : el);
+    }
+    return blocks.get(el);
+  };
+  const all = [], prose = [];
+  let allBlock = null, proseBlock = null;
   const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
   for (let node = walker.nextNode(); node; node = walker.nextNode()) {
     const parent = node.parentElement;
-    if (parent && parent.closest(skip)) continue;
-    parts.push(node.nodeValue);
+    if (!parent || parent.closest(o.hiddenText) || !isVisible(parent)) continue;
+    const block = blockOf(parent);
+    if (block !== allBlock) { all.push('\n'); allBlock = block; }
+    all.push(node.nodeValue);
+    if (parent.closest(o.codeText)) continue;
+    if (block !== proseBlock) { prose.push('\n'); proseBlock = block; }
+    prose.push(node.nodeValue);
   }
+
   const links = Array.from(document.querySelectorAll('a[href]'), (a) => a.href);
-  return {text: parts.join('\n'), badImages, links, images: imgs.length};
-})()
+  return {badImages, smallImages, wide, links, images: imgs.length, text: all.join(''), prose: prose.join('')};
+})();
 """
 
 
-def _remote_text(obj: dict) -> str:
-    if "value" in obj:
-        return str(obj["value"])
-    return str(obj.get("description") or obj.get("unserializableValue") or obj.get("type"))
+def start_browser(chromium: str, chromedriver: str) -> webdriver.Chrome:
+    """Headless chromium under its chromedriver, logging the console and the network."""
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for arg in CHROMIUM_ARGS:
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"performance": "ALL", "browser": "ALL"})
+    options.add_experimental_option("perfLoggingPrefs", {"enableNetwork": True, "enablePage": False})
+    driver = webdriver.Chrome(service=Service(chromedriver), options=options)
+    driver.set_page_load_timeout(PAGE_TIMEOUT_S)
+    driver.set_script_timeout(PAGE_TIMEOUT_S)
+    return driver
 
 
-def _is_local(url: str, origin: str) -> bool:
-    parts = urlsplit(url)
-    if parts.scheme not in ("http", "https", "ws", "wss"):
-        return True  # data:, blob:, about:, chrome-extension: ... are not network requests
-    return parts.hostname == "127.0.0.1"
+def _at(element_id: str) -> str:
+    return f" at #{element_id}" if element_id else ""
 
 
-def event_findings(events: list[dict], session: str, origin: str,
-                   reported: frozenset[str] = frozenset()) -> list[str]:
-    """Console errors, failed same-origin requests and off-site requests among a page's events.
-
-    Failures of the URLs in ``reported`` (images already reported as not loaded) are left out.
-    """
-    findings: list[str] = []
-    requests: dict[str, str] = {}
-    external: set[str] = set(reported)
-
-    def add(finding: str) -> None:
-        if finding not in findings:
-            findings.append(finding)
-
-    for event in events:
-        if event.get("sessionId") != session:
-            continue
-        method, p = event.get("method"), event.get("params", {})
-        if method == "Network.requestWillBeSent":
-            url = p["request"]["url"]
-            requests[p["requestId"]] = url
-            if not _is_local(url, origin):
-                external.add(url)
-                add(f"request to another host (the book must need no network): {url}")
-        elif method == "Network.loadingFailed":
-            url = requests.get(p["requestId"], "?")
-            if url.startswith(origin) and not p.get("canceled") and url not in reported:
-                add(f"failed request {url[len(origin):]}: {p.get('errorText')}")
-        elif method == "Runtime.exceptionThrown":
-            d = p["exceptionDetails"]
-            text = d.get("exception", {}).get("description") or d.get("text")
-            where = (f" ({d['url'].removeprefix(origin)}:{d.get('lineNumber', 0) + 1})"
-                     if d.get("url") else "")
-            add(f"uncaught exception{where}: {text.splitlines()[0] if text else ''}")
-        elif method == "Runtime.consoleAPICalled" and p.get("type") in ("error", "assert"):
-            add("console.error: " + " ".join(_remote_text(a) for a in p.get("args", [])))
-        elif method == "Log.entryAdded" and p["entry"].get("level") == "error":
-            entry = p["entry"]
-            if entry.get("url") in external:
-                continue  # already reported as an off-site request or a broken image
-            if entry.get("url") == f"{origin}/favicon.ico":
-                continue  # the browser's own guess (once per run, on whichever page): not the page's
-            url = entry.get("url", "")
-            add(f"console error ({entry.get('source')}): {entry.get('text')}"
-                + (f" [{url.removeprefix(origin)}]" if url else ""))
-    return findings
+def inspection_findings(info: dict, site: Path, origin: str) -> list[str]:
+    """The findings of INSPECT_JS's result for one page (all but the console and network ones)."""
+    findings = find_raw_tex(info["prose"]) + find_pipe_tables(info["prose"])
+    findings += find_label_references(info["prose"]) + find_reader_words(info["text"])
+    findings += [f"image did not load: {src.removeprefix(origin)}" for src in info["badImages"]]
+    findings += [f"image shown at {i['shown'] / i['natural']:.0%} of its width ({i['shown']} of {i['natural']} px),"
+                 f" too small to read{_at(i['id'])}: {i['src'].removeprefix(origin)}" for i in info["smallImages"]]
+    findings += [f"{w['kind']} wider than its box ({w['content']} px in {w['room']} px){_at(w['id'])}: {w['text']}"
+                 for w in info["wide"]]
+    return findings + check_links(site, origin, info["links"])
 
 
 class Checker:
-    def __init__(self, browser: Browser, site: Path, origin: str) -> None:
-        self.browser, self.site, self.origin = browser, site, origin
-        self.session: str | None = None
+    """Checks pages one after the other in one browser tab."""
 
-    def open_tab(self) -> None:
-        b = self.browser
-        if self.session:
-            with contextlib.suppress(CDPError):
-                b.send("Target.closeTarget", {"targetId": self.target}, timeout=5)
-        self.target = b.send("Target.createTarget", {"url": "about:blank"})["targetId"]
-        self.session = b.send("Target.attachToTarget",
-                              {"targetId": self.target, "flatten": True})["sessionId"]
-        for domain in ("Page", "Runtime", "Log", "Network"):
-            b.send(f"{domain}.enable", session=self.session)
-        b.send("Emulation.setDeviceMetricsOverride",
-               {"width": 1280, "height": 2000, "deviceScaleFactor": 1, "mobile": False},
-               session=self.session)
+    def __init__(self, driver: webdriver.Chrome, site: Path, origin: str, screenshots: Path) -> None:
+        self.driver, self.site, self.origin, self.screenshots = driver, site, origin, screenshots
+        self.stats = ""
+        self.stage = ""  # what check_page was doing, for the finding when the browser fails
 
-    def evaluate(self, expression: str, deadline: float, what: str):
-        timeout = max(0.1, deadline - time.monotonic())
-        result = self.browser.send(
-            "Runtime.evaluate",
-            {"expression": expression, "awaitPromise": True, "returnByValue": True},
-            session=self.session, timeout=timeout)
-        if "exceptionDetails" in result:
-            raise CDPError(f"{what}: {result['exceptionDetails'].get('text')}")
-        return result["result"].get("value")
-
-    def check_page(self, page: str, screenshot: Path | None) -> list[str]:
+    def check_page(self, page: str) -> list[str]:
+        """The findings of one page; raises WebDriverException when the browser fails on it."""
         self.stats = ""
         refresh = parse_html(self.site / page).refresh
         if refresh:  # a redirect page (the book's index.html): check its target, do not load it
             finding = check_link(self.site, self.origin, urljoin(f"{self.origin}/{page}", refresh))
             self.stats = f"redirect to {refresh}, "
             return [f"redirect: {finding}"] if finding else []
-        b = self.browser
-        deadline = time.monotonic() + PAGE_TIMEOUT_S
-        # Every page is checked as on a reader's first visit: no state left by the page before.
-        # (The tab still shows the previous page, of the same origin; about:blank has no storage.)
-        with contextlib.suppress(CDPError):
-            b.send("Runtime.evaluate", {"expression": "try { localStorage.clear(); "
-                   "sessionStorage.clear() } catch (e) {}"}, session=self.session, timeout=5)
-        b.drain()
-        events: list[dict] = []
-        findings: list[str] = []
-        url = f"{self.origin}/{page}"
-        stage = "navigating"
-        try:
-            nav = b.send("Page.navigate", {"url": url}, session=self.session, timeout=PAGE_TIMEOUT_S)
-            if nav.get("errorText"):
-                return [f"navigation failed: {nav['errorText']}"]
-            stage = "waiting for the load event"
-            loaded = b.wait_event(
-                lambda e: e.get("method") == "Page.loadEventFired"
-                and e.get("sessionId") == self.session, deadline, events)
-            if loaded is None:
-                raise CDPError("no load event")
-            stage = "waiting for MathJax"
-            mj_deadline = min(deadline, time.monotonic() + MATHJAX_TIMEOUT_S)
-            try:
-                self.evaluate(WAIT_MATHJAX_JS, mj_deadline, "MathJax")
-            except CDPError as err:
-                findings.append(f"MathJax did not finish: {err}")
-            stage = "inspecting the page"
-            info = self.evaluate(INSPECT_JS, deadline, "inspection")
-            if screenshot is not None:
-                stage = "taking the screenshot"
-                shot = b.send("Page.captureScreenshot", {"format": "png"}, session=self.session,
-                              timeout=max(0.1, deadline - time.monotonic()))
-                screenshot.parent.mkdir(parents=True, exist_ok=True)
-                screenshot.write_bytes(base64.b64decode(shot["data"]))
-            # A last round trip so that events already emitted are in the queue.
-            self.evaluate("true", deadline, "sync")
-        except CDPError as err:
-            events.extend(b.drain())
-            findings.append(f"timed out or failed while {stage} (limit {PAGE_TIMEOUT_S:.0f} s): {err}")
-            findings.extend(event_findings(events, self.session, self.origin))
-            self.open_tab()  # a fresh tab for the next page
-            return findings
-        events.extend(b.drain())
-        findings += find_raw_tex(info["text"])
-        findings += [f"image did not load: {src.removeprefix(self.origin)}" for src in info["badImages"]]
-        findings += check_links(self.site, self.origin, info["links"])
-        findings += event_findings(events, self.session, self.origin, frozenset(info["badImages"]))
+        d = self.driver
+        self.stage = "loading the page"
+        # Each page as on a reader's first visit: no storage left by the page before, no log of it either.
+        d.execute_script("try { localStorage.clear(); sessionStorage.clear() } catch (e) {}")
+        d.get_log("browser")
+        d.get_log("performance")
+        d.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", DESKTOP)
+        d.get(f"{self.origin}/{page}")
+        self.stage = "waiting for MathJax"
+        d.execute_script(WAIT_MATHJAX_JS)
+        self.stage = "inspecting the page"
+        info = d.execute_script(INSPECT_JS, {
+            "minImageScale": MIN_IMAGE_SCALE, "minScaledWidth": MIN_SCALED_WIDTH,
+            "tolerance": OVERFLOW_TOLERANCE_PX, "wideCandidates": WIDE_CANDIDATES, "exempt": OVERFLOW_EXEMPT,
+            "hiddenText": HIDDEN_TEXT, "codeText": CODE_TEXT})
+        findings = inspection_findings(info, self.site, self.origin)
+        self.stage = "taking the screenshots"
+        desktop, phone = screenshot_paths(self.screenshots, page)
+        findings += self.screenshot(desktop, DESKTOP) + self.screenshot(phone, PHONE)
+        network = [json.loads(e["message"])["message"] for e in d.get_log("performance")]
+        findings += log_findings(d.get_log("browser"), network, self.origin, frozenset(info["badImages"]))
         self.stats = f"{len(info['links'])} links, {info['images']} images, "
         return findings
 
+    def screenshot(self, path: Path, metrics: dict) -> list[str]:
+        """Save the whole page at the width of ``metrics``; a finding if that fails.
 
-def default_screenshots(site: Path) -> list[str]:
-    shots = []
-    index = site / "index.html"
-    if index.is_file():
-        refresh = parse_html(index).refresh
-        target = urlsplit(urljoin("http://x/index.html", refresh)).path.lstrip("/") if refresh else "index.html"
-        shots.append(target)
-    elif (site / "book/intro.html").is_file():
-        shots.append("book/intro.html")
-    if (site / "book/kuramoto.html").is_file():
-        shots.append("book/kuramoto.html")
-    return shots
+        The viewport is stretched to the page's height for it: Chromium's captureBeyondViewport shifts the
+        theme's layout (its sticky sidebars) sideways.
+        """
+        d = self.driver
+        d.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", metrics)
+        d.execute_script(NEXT_FRAME_JS)
+        height = d.execute_script("return document.documentElement.scrollHeight")
+        d.execute_cdp_cmd("Emulation.setDeviceMetricsOverride", {**metrics, "height": min(height, MAX_SHOT_HEIGHT)})
+        d.execute_script(NEXT_FRAME_JS)
+        try:
+            shot = d.execute_cdp_cmd("Page.captureScreenshot", {"format": "png"})
+        except WebDriverException as err:
+            return [f"screenshot {path.name} not taken: {_first_line(err)}"]
+        path.write_bytes(base64.b64decode(shot["data"]))
+        return []
+
+
+def _first_line(err: WebDriverException) -> str:
+    return (err.msg or type(err).__name__).splitlines()[0]
+
+
+def browser_alive(driver: webdriver.Chrome) -> bool:
+    try:
+        driver.execute_script("return 1")
+        return True
+    except WebDriverException:
+        return False
+
+
+def run(site: Path, screenshots: Path, chromium: str, chromedriver: str) -> int:
+    """Check every page; prints one line per page and per finding, returns the number of findings."""
+    pages = list_pages(site)
+    screenshots.mkdir(parents=True, exist_ok=True)
+    for page in pages:  # no stale screenshot from an earlier run may pass for this one's
+        for path in screenshot_paths(screenshots, page):
+            path.unlink(missing_ok=True)
+    total = 0
+    driver = start_browser(chromium, chromedriver)
+    try:
+        with serve(site) as origin:
+            checker = Checker(driver, site, origin, screenshots)
+            for done, page in enumerate(pages, start=1):
+                t0 = time.monotonic()
+                gone = False
+                try:
+                    findings = checker.check_page(page)
+                except WebDriverException as err:  # a timeout (PAGE_TIMEOUT_S), or the browser failed
+                    findings = [f"browser failed while {checker.stage}: {_first_line(err)}"]
+                    gone = not browser_alive(driver)
+                total += len(findings)
+                status = "ok" if not findings else f"{len(findings)} finding{'s' * (len(findings) != 1)}"
+                print(f"{page}: {status} ({checker.stats}{time.monotonic() - t0:.1f} s)", flush=True)
+                for finding in findings:
+                    print(f"  {page}: {finding}", flush=True)
+                if gone:
+                    print(f"browser check: the browser is gone, {len(pages) - done} pages not checked")
+                    total += len(pages) - done
+                    break
+    finally:
+        driver.quit()
+    return total
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--site", type=Path, default=Path("_build/html"))
     parser.add_argument("--screenshots", type=Path, default=Path("_build/screenshots"))
-    parser.add_argument("--chromium", default=None, help="the browser binary (default: chromium on PATH)")
-    parser.add_argument("--shoot", action="append", metavar="PAGE",
-                        help="page to screenshot, relative to the site (repeatable; default: "
-                             "the front page and book/kuramoto.html)")
+    parser.add_argument("--chromium", default=CHROMIUM, help=f"the browser binary (default: {CHROMIUM})")
+    parser.add_argument("--chromedriver", default=CHROMEDRIVER, help=f"its driver (default: {CHROMEDRIVER})")
     args = parser.parse_args(argv)
 
     site = args.site.resolve()
     if not site.is_dir():
         print(f"browser check: no site at {args.site}", file=sys.stderr)
         return 2
-    binary = args.chromium or shutil.which("chromium") or shutil.which("chromium-browser")
-    if not binary:
-        print("browser check: no chromium (apt-get install chromium, or pass --chromium)", file=sys.stderr)
+    if webdriver is None:
+        print("browser check: no selenium (pip install -r requirements.txt)", file=sys.stderr)
         return 2
-    pages = list_pages(site)
-    shots = {p: args.screenshots / f"{Path(p).stem}.png" for p in (args.shoot or default_screenshots(site))}
-    for path in shots.values():  # no stale screenshot from an earlier run may pass for this one's
-        path.unlink(missing_ok=True)
-
+    for binary in (args.chromium, args.chromedriver):
+        if not Path(binary).is_file():
+            print(f"browser check: no {binary} (apt-get install chromium chromium-driver)", file=sys.stderr)
+            return 2
     start = time.monotonic()
-    total = 0
-    browser = None
-    try:
-        browser = Browser(binary)  # before the server thread starts: preexec_fn and threads mix badly
-        with serve(site) as origin:
-            checker = Checker(browser, site, origin)
-            try:
-                checker.open_tab()
-            except CDPError as err:
-                print(f"browser check: could not open a tab: {err}\n{browser.stderr_tail()}", file=sys.stderr)
-                return 2
-            for done, page in enumerate(pages):
-                t0 = time.monotonic()
-                try:
-                    findings = checker.check_page(page, shots.get(page))
-                except CDPError as err:  # the browser itself is gone or stuck: stop here
-                    left = len(pages) - done
-                    print(f"{page}: browser failed: {err}; {left} pages not checked\n"
-                          f"{browser.stderr_tail()}", flush=True)
-                    total += left
-                    break
-                total += len(findings)
-                status = "ok" if not findings else f"{len(findings)} finding{'s' * (len(findings) != 1)}"
-                print(f"{page}: {status} ({checker.stats}{time.monotonic() - t0:.1f} s)", flush=True)
-                for finding in findings:
-                    print(f"    {finding}", flush=True)
-    finally:
-        if browser is not None:
-            browser.close()
-    for page, path in shots.items():
-        if path.is_file():
-            print(f"screenshot: {path}")
-        else:
-            why = "not a page of the site" if page not in pages else "not taken"
-            print(f"screenshot of {page}: {why}")
-            total += 1
-    print(f"browser check: {len(pages)} pages, {total} findings ({time.monotonic() - start:.1f} s)")
+    total = run(site, args.screenshots, args.chromium, args.chromedriver)
+    print(f"browser check: {len(list_pages(site))} pages, {total} findings, screenshots in {args.screenshots}"
+          f" ({time.monotonic() - start:.1f} s)")
     return 0 if total == 0 else 1
 
 
