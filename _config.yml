@@ -74,3 +74,5 @@ sphinx:
     html_show_copyright: true
     html_context:
       default_mode: auto  # else the theme logs "Got invalid theme mode" on a first visit
+    html_static_path: [book/_static]
+    html_css_files: [book.css]  # prose tables wrap inside the column

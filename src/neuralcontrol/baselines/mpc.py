@@ -42,7 +42,7 @@ def horizon_rollout(system: ControlledVectorField, t0: float, x0: torch.Tensor, 
 
 def horizon_cost(states: torch.Tensor, u: torch.Tensor, target: torch.Tensor, dt: float,
                  terminal_weight: float = 100.0, smoothing_weight: float = 10.0) -> torch.Tensor:
-    """the paper's Eq. (47) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``."""
+    """The paper's Eq. (47) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``."""
     terminal = terminal_weight * ((states[-1] - target) ** 2).sum()
     smooth = smoothing_weight * ((u[1:] - u[:-1]) ** 2).sum()
     return terminal + smooth + dt * (u ** 2).sum()

@@ -30,7 +30,7 @@ def removal_control(x: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
 
 
 class RemovalNNC(nn.Module):
-    """the paper's Eq. (11) with its two parameters ``w = (w_1, w_2)``.
+    """The paper's Eq. (11) with its two parameters ``w = (w_1, w_2)``.
 
     ``w`` is stored as ``theta * scale`` so that an optimiser's step is of the size of ``w`` itself
     (the paper's ``w`` is of order 1e-2); ``model(x)`` returns the (negative) integer control.

@@ -1,6 +1,6 @@
 """Straight-through estimators: integer values forward, real-valued gradients backward.
 
-The paper's the paper's Eq. (11) removes ``floor(max(0, z))`` individuals. The floor has zero
+The paper's Eq. (11) removes ``floor(max(0, z))`` individuals. The floor has zero
 gradient almost everywhere, so the forward pass subtracts the fractional part as a constant
 (``h - frac(h).detach()``) and the backward pass sees the gradient of ``h = max(0, z)``.
 """

@@ -1,10 +1,10 @@
-"""Beverton–Holt population under harvesting (paper §2.1, Eq. beverton_holt) and its objective J1.
+"""Beverton–Holt population under harvesting (paper §2.1, Eq. (3)) and its objective J1.
 
     x_{k+1} = r x_k / (1 + a x_k) (1 - u_k),   u_k in [0, 1] the harvested fraction.
 
     J1 = sum_{k=0}^{T-1} [ gamma^k u_k r x_k / (1 + a x_k) - c u_k^2 ]   (to be maximised)
 
-The paper's the paper's Eq. (4) prints ``gamma^k x_k r x_k/(1 + a x_k)``; the harvest is ``u_k`` times the
+The paper's Eq. (4) prints ``gamma^k x_k r x_k/(1 + a x_k)``; the harvest is ``u_k`` times the
 recruitment, as in the paper's own Hamiltonian (with ``x_k`` the optimum would be ``u = 0``).
 """
 

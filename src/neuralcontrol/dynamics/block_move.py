@@ -35,13 +35,13 @@ _WORK = ContinuousCost(running=lambda t, x, u: u[..., 0] * x[..., 1])
 
 
 def mechanical_work(solution: Solution) -> torch.Tensor:
-    """The work of the force, ``W[u, v] = int_0^T u v dt`` (Eq. work), by the trapezoidal rule on the
+    """The work of the force, ``W[u, v] = int_0^T u v dt`` (the paper's Eq. (25)), by the trapezoidal rule on the
     solution's grid (:class:`neuralcontrol.ContinuousCost`); one value per trajectory."""
     return _WORK(solution)
 
 
 def terminal_error(solution: Solution, target) -> torch.Tensor:
-    """``J4 = ||z(T) - z*||^2`` (Eq. loss_J4): the squared distance of the final state from ``target``, one value
+    """``J4 = ||z(T) - z*||^2`` (the paper's Eq. (27)): the squared distance of the final state from ``target``, one value
     per trajectory."""
     target = torch.as_tensor(target, dtype=solution.x.dtype, device=solution.x.device)
     return ((solution.x[-1] - target) ** 2).sum(-1)

@@ -13,7 +13,7 @@ exogenous input ``w_k`` (shape ``(M, 1)``). Per period (paper Eqs. inv_update, d
     I_{k+1} = I_k + q^r_{k-l_r} + q^e_{k-l_e} - D_k
     c_k = c_r q^r_k + c_e q^e_k + h max(0, I_{k+1}) + b max(0, -I_{k+1})
 
-and the loss is the average cost per period J3 (Eq. sourcing_loss, with the paper's gamma = 1).
+and the loss is the average cost per period J3 (the paper's Eq. (20), with the paper's gamma = 1).
 """
 
 from __future__ import annotations

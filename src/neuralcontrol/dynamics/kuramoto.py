@@ -161,7 +161,7 @@ def coupling_jvp(graph: Graph, theta: torch.Tensor, v: torch.Tensor) -> tuple[to
 
 
 class Kuramoto(ControlledVectorField):
-    """the paper's Eq. (31) with the paper's Eq. (32): ``f(t, theta, u) = omega + (K u / n) c(theta)``.
+    """The paper's Eq. (31) with the paper's Eq. (32): ``f(t, theta, u) = omega + (K u / n) c(theta)``.
 
     Args:
         graph: the undirected network.

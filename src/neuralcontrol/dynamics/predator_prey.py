@@ -249,7 +249,7 @@ class PredatorPreyABM:
 
         ``remove_prey`` / ``remove_predators``: ``(replicas,)`` non-negative integer counts removed
         before the step from uniformly chosen individuals of each replica (the control of
-        Eq. control_two_node); a count above the population removes everyone.
+        the paper's Eq. (11)); a count above the population removes everyone.
         """
         if remove_prey is not None:
             state.prey = self._remove(state.prey, self._check_removal(remove_prey, state, "remove_prey"), state)
@@ -473,7 +473,7 @@ def reached_means(x: torch.Tensor, last: int = 100) -> torch.Tensor:
 
 
 def j2_loss(means: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """the paper's Eq. (8), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
+    """The paper's Eq. (8), ``J_2 = (b - b*)^2 + (c - c*)^2``, on the replica average of ``means``
     ``(..., replicas, 2)``: the loss of the expected reached state, one value per leading index."""
     if not torch.is_tensor(means) or means.dim() < 2 or means.shape[-1] != 2:
         raise ValueError(f"means must have shape (..., replicas, 2), got {tuple(getattr(means, 'shape', ()))}")

@@ -121,7 +121,7 @@ class DualSourcingSetup:
 
 
 def train_nnc(setup, seed: int = 0, progress: bool = False) -> TrainResult:
-    """Minimise J3 (Eq. sourcing_loss) on fresh demand paths every epoch; the best model is kept."""
+    """Minimise J3 (the paper's Eq. (20)) on fresh demand paths every epoch; the best model is kept."""
     system, demand = setup.system, setup.demand
     seed_everything(seed)
     model = setup.model()
