@@ -112,14 +112,15 @@ def _report(what: str, text: str, matches: list[re.Match], context: int = 30) ->
     return f"{what}{times}: …{snippet}…{also}"
 
 
+def _find_each(text: str, patterns, what: str) -> list[str]:
+    """One finding per ``(name, pattern)`` that matches ``text``, described as ``what`` with the name filled in."""
+    found = ((name, list(pattern.finditer(text))) for name, pattern in patterns)
+    return [_report(what.format(name), text, matches) for name, matches in found if matches]
+
+
 def find_raw_tex(text: str) -> list[str]:
     """One finding per kind of untypeset TeX (``\\(``, ``\\[``, ``$$``, ``$…$``, ``\\command``) in ``text``."""
-    findings = []
-    for kind, pattern in RAW_TEX:
-        matches = list(pattern.finditer(text))
-        if matches:
-            findings.append(_report(f"raw TeX {kind} in the rendered text", text, matches))
-    return findings
+    return _find_each(text, RAW_TEX, "raw TeX {} in the rendered text")
 
 
 def find_pipe_tables(text: str) -> list[str]:
@@ -136,12 +137,7 @@ def find_label_references(text: str) -> list[str]:
 
 def find_reader_words(text: str) -> list[str]:
     """A finding per word a reader must not see (``issue``, ``NBVAL_``) in ``text``."""
-    findings = []
-    for what, pattern in READER_WORDS:
-        matches = list(pattern.finditer(text))
-        if matches:
-            findings.append(_report(f"{what} in the page", text, matches))
-    return findings
+    return _find_each(text, READER_WORDS, "{} in the page")
 
 
 class _IdParser(html.parser.HTMLParser):
