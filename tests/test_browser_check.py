@@ -3,6 +3,7 @@ then (where Debian's chromium, its chromedriver and selenium are installed) each
 browser started for the module, and one whole run of the command line."""
 
 import importlib.util
+import re
 import struct
 import subprocess
 import sys
@@ -200,8 +201,7 @@ def check(browser_site):
 CLEAN = """
 <h1 id="top">A clean page</h1>
 <p>Prices of $5 and $10, Eq. (3) and <a href="#top">a link</a>; the tissue is fine.</p>
-<pre>code may say $$x$$, \\frac, | a | b |, Eq. (bh_j1) and fig-foo
-and a line much longer than the column, which code blocks may scroll for now .................................</pre>
+<pre>code may say $$x$$, \\frac, | a | b |, Eq. (bh_j1) and fig-foo</pre>
 <p><code>$$</code> and <code>(snake_case_label)</code> in inline code</p>
 <p style="display: none">hidden: \\(x\\) and an issue</p>
 <mjx-container display="true" style="display: block; overflow-x: auto"><span>narrow equation</span></mjx-container>
@@ -242,10 +242,12 @@ def test_wide_equation_and_table(check):
   <span style="display: inline-block; width: 1000px">a wide equation</span></mjx-container></div>
 <div style="overflow-x: auto"><table><tr><td style="min-width: 900px">a wide table</td></tr></table></div>
 <div class="highlight"><pre style="overflow-x: auto; white-space: pre">{}</pre></div>""".format("x" * 300))
-    assert found == [
+    assert found[:2] == [
         "display equation wider than its box (1000 px in 700 px) at #equation-eq-wide: a wide equation",
         "table wider than its box (906 px in 700 px): a wide table",
     ]
+    # the code line's width depends on the monospace font's metrics
+    assert len(found) == 3 and re.fullmatch(r"code or cell output wider than its box \(\d+ px in 700 px\): x{70}", found[2])
 
 
 @needs_browser
