@@ -205,7 +205,6 @@ CLEAN = """
 <p><code>$$</code> and <code>(snake_case_label)</code> in inline code</p>
 <p style="display: none">hidden: \\(x\\) and an issue</p>
 <mjx-container display="true" style="display: block; overflow-x: auto"><span>narrow equation</span></mjx-container>
-<div class="cell_output"><table><tr><td style="min-width: 1200px">a wide cell output</td></tr></table></div>
 <table><tr><td>a narrow table</td></tr></table>
 <img src="wide.png" style="width: 650px" alt="large, shown at 65 %">
 <img src="small.png" style="width: 100px" alt="small, any width">

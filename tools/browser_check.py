@@ -13,8 +13,8 @@ at 1400 px width, after MathJax has typeset it and every image (lazy ones too) h
   ``fig-beverton-holt``, outside code;
 * the word "issue(s)" or an nbval marker ``NBVAL_`` anywhere a reader sees it, code cells included;
 * an image that did not load, or one over 600 px wide shown at under 60 % of its width (too small to read);
-* a display equation, a table or a code block wider than the box that holds it (clipped, or scrolled
-  sideways; the book's code is wrapped at 88 characters); cell outputs may scroll (``OVERFLOW_EXEMPT``);
+* a display equation, a table, a code block or a cell output wider than the box that holds it (clipped, or
+  scrolled sideways; the book's code is wrapped at 88 characters); ``OVERFLOW_EXEMPT`` can spare some;
 * a broken internal link or anchor (target file missing, or no element with that id/name);
 * a console error (uncaught exception, ``console.error``, a resource that failed to load);
 * any request to a host other than the local server: the book must need no network.
@@ -62,9 +62,9 @@ MIN_IMAGE_SCALE = 0.6  # shown width / natural width below which a large image's
 MIN_SCALED_WIDTH = 600  # px of natural width: smaller images are icons or already at their size
 OVERFLOW_TOLERANCE_PX = 3
 WIDE_CANDIDATES = 'mjx-container[display="true"], table, pre, div.cell_output'
-# Wide content inside these is not reported: a cell's output (a wide table, a long printed line) may scroll,
-# as Jupyter's does. Code is wrapped at the column's width (88 characters) and is reported when it is not.
-OVERFLOW_EXEMPT = "div.cell_output"
+# Wide content inside these is not reported. Nothing is exempt: the book's code is wrapped at the column's width
+# (88 characters) and its cells print lines that fit, so a scrolling code block or output is a defect.
+OVERFLOW_EXEMPT = ""
 
 # Text a reader never sees as such, and code (where TeX, tables and labels may be meant literally).
 HIDDEN_TEXT = "script, style, noscript, template, mjx-container"
