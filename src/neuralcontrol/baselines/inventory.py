@@ -89,6 +89,16 @@ def optimal_base_stock(system: SingleSourcing, demand: DiscreteDemand) -> BaseSt
     return BaseStockSolution(level=level, cost=base_stock_cost(system, demand, level), critical_fractile=fractile)
 
 
+def _cdi_grid(expedited_levels, regular_levels, regular_caps) -> np.ndarray:
+    """Every ``(S_e, S_r, cap)`` of the grid, ``(G, 3)`` int64, checked non-empty and non-negative."""
+    grid = np.array(list(itertools.product(expedited_levels, regular_levels, regular_caps)), dtype=np.int64)
+    if grid.size == 0:
+        raise ValueError("expedited_levels, regular_levels and regular_caps must each be non-empty")
+    if grid.min() < 0:
+        raise ValueError("CDI levels and caps must be non-negative")
+    return grid
+
+
 @dataclass(frozen=True)
 class CDIGridResult:
     """The grid, each point's mean cost per period on the common trajectories, and the best point."""
@@ -135,11 +145,7 @@ def cdi_grid_search(
     trajectories = check_positive_int(trajectories, "trajectories")
     chunk = check_positive_int(chunk, "chunk")
     device = check_device(device)
-    grid = np.array(list(itertools.product(expedited_levels, regular_levels, regular_caps)), dtype=np.int64)
-    if grid.size == 0:
-        raise ValueError("expedited_levels, regular_levels and regular_caps must each be non-empty")
-    if grid.min() < 0:
-        raise ValueError("CDI levels and caps must be non-negative")
+    grid = _cdi_grid(expedited_levels, regular_levels, regular_caps)
     generator = torch.Generator().manual_seed(seed)
     D = demand.sample((periods, trajectories, 1), generator=generator, dtype=torch.float64).to(device)
     costs = np.empty(len(grid))
@@ -164,11 +170,7 @@ def cdi_exact_grid(system: DualSourcing, demand: DiscreteDemand, expedited_level
     """The exact long-run cost (:func:`neuralcontrol.evaluate_policy`, from ``I_0 = S_e``) of every CDI point of
     the grid: no sampling error, so its best point is the grid's optimum (``periods``, ``warmup`` and
     ``trajectories`` are 0)."""
-    grid = np.array(list(itertools.product(expedited_levels, regular_levels, regular_caps)), dtype=np.int64)
-    if grid.size == 0:
-        raise ValueError("expedited_levels, regular_levels and regular_caps must each be non-empty")
-    if grid.min() < 0:
-        raise ValueError("CDI levels and caps must be non-negative")
+    grid = _cdi_grid(expedited_levels, regular_levels, regular_caps)
     mdp = dual_sourcing_mdp(system, demand)
     costs = np.array([evaluate_policy(mdp, state_policy(system, CappedDualIndexPolicy(system, int(s_e), int(s_r), int(cap))),
                                       initial_inventory=int(s_e)).average_cost for s_e, s_r, cap in grid])
