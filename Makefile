@@ -11,7 +11,7 @@ JOBS   ?= 2
 # pytest-xdist: each notebook in one worker (its cells in order, one kernel), in the order book/conftest.py sets
 XDIST  := -n $(JOBS) --dist loadfile --no-loadscope-reorder
 
-.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto
+.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce studies clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto benchmark-studies
 
 setup: $(STAMP)
 
@@ -51,6 +51,13 @@ browser-test: setup
 reproduce: setup
 	$(PY) -m neuralcontrol reproduce $(SECTION)
 
+# On demand, not in CI: every seed study of the book on Dask (a LocalCluster, one single-threaded worker per core),
+# resuming from the records in results/studies/: only missing seeds run. SCHEDULER=tcp://host:8786 runs them on a
+# cluster; STUDY=name runs one. The book reads the records; it never reruns a study.
+STUDY ?= all
+studies: setup
+	$(PY) -m neuralcontrol study $(STUDY) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
+
 # The gate: unit tests, and every notebook executed by nbval, its checked cells compared as text and its
 # recorded results compared with results/ within their reproduction tolerances (book/conftest.py).
 test: setup
@@ -64,7 +71,7 @@ clean:
 	rm -rf _build
 
 # On demand, not in CI: every benchmark, then benchmarks/summary.json, which the book's performance page shows.
-bench: benchmark-predator-prey benchmark-inventory benchmark-kuramoto
+bench: benchmark-predator-prey benchmark-inventory benchmark-kuramoto benchmark-studies
 	$(PY) benchmarks/collect.py
 
 # On demand, not in CI: idinn against neuralcontrol on the paper's inventory instances
@@ -79,3 +86,7 @@ benchmark-predator-prey: setup
 # On demand, not in CI: NODEC against the adjoint-gradient method on Kuramoto lattices, n = 400 to 10 000.
 benchmark-kuramoto: setup
 	bash benchmarks/kuramoto/run.sh
+
+# On demand, not in CI: the seed-study engine with 1 and with 2 local Dask workers (speed-up), one study.
+benchmark-studies: setup
+	bash benchmarks/studies/run.sh

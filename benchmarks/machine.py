@@ -2,17 +2,6 @@
 
 from __future__ import annotations
 
-import platform
-from pathlib import Path
+from neuralcontrol.studies import cpu_model  # noqa: F401  one home: the seed studies record it too
 
 LOAD_WARNING = 1.2  # 1-minute load average above which timings are suspect on this 2-core machine
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()

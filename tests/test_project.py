@@ -163,8 +163,8 @@ def test_the_api_page_documents_exactly_the_public_names():
 
 
 #: The package's layers, lowest first: a module imports only from layers below its own.
-LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "results"}, {"dynamics"}, {"controllers"},
-          {"baselines", "training"}, {"reproduce", "sections"}, {"__init__", "__main__"}]
+LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "results", "studies"}, {"dynamics"}, {"controllers"},
+          {"baselines", "training"}, {"sections"}, {"reproduce"}, {"__init__", "__main__"}]
 
 
 def _package_imports():

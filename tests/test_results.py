@@ -16,7 +16,7 @@ RESULTS = ROOT / "results"
 sys.path.insert(0, str(ROOT / "tools"))
 sys.path.insert(0, str(ROOT / "book" / "_ext"))
 from run_notebooks import section_notebooks, toc_notebooks  # noqa: E402
-from scorecard import is_timing, paper_order, result_anchor, scorecard_table, value_link  # noqa: E402  the book's scorecard
+from scorecard import is_timing, paper_order, result_anchor, robustness, scorecard_table, value_link  # noqa: E402  the book's scorecard
 
 
 def test_status_rule():
@@ -138,6 +138,22 @@ def test_the_scorecard_shows_every_record_in_the_papers_order_with_its_status_an
     assert lines[0].startswith(f"**{tally['reproduced']} of {with_paper} reproduced.**")
     notes = [line for line in lines if line[:1].isdigit() and ". " in line]
     assert len(notes) == sum(row.count(" [") for row in rows)  # every note marker has its note
+
+
+def test_the_scorecard_counts_the_seeds_that_meet_each_trained_claim():
+    from neuralcontrol.sections.studies import STUDIES
+    from neuralcontrol.sections.study_views import within
+
+    records = [r for r in nc.load_results(RESULTS) if not is_timing(r)]
+    seeds = robustness()
+    assert set(seeds) == {key for study in STUDIES.values() for key in study.scorecard}
+    lines, _ = scorecard_table(records, seeds)
+    rows = {r["key"]: [c.strip() for c in line.strip("|").split(" | ")] for r in records
+            for line in lines if f"<{result_anchor(r['key'])}>`" in line}
+    for key, cells in rows.items():
+        assert cells[6] == seeds.get(key, "—"), key
+    k, n = within("mpc")
+    assert rows["mpc.J10_nodec"][6] == f"{{ref}}`{k} of {n} <study-mpc>`"
 
 
 def test_every_difference_on_the_scorecard_gives_its_reason():

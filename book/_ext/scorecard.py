@@ -54,11 +54,27 @@ def is_timing(record: dict) -> bool:
     return ref is not None and ref.reproduction is not None and not ref.reproduction.compared
 
 
-def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
+def robustness() -> dict[str, str]:
+    """Result key -> ``"k of N"``: of the stored seeds of the study that covers the result, how many meet the
+    paper's claim (``neuralcontrol.sections.study_views``); results without a study are not in it."""
+    from neuralcontrol.sections.studies import STUDIES
+    from neuralcontrol.sections.study_views import within
+
+    out = {}
+    for name, study in STUDIES.items():
+        k, n = within(name)
+        if n:
+            for key in study.scorecard:
+                out[key] = f"{{ref}}`{k} of {n} <study-{name.replace('_', '-')}>`"
+    return out
+
+
+def scorecard_table(records: list[dict], seeds: dict[str, str] | None = None) -> tuple[list[str], dict[str, int]]:
     """The scorecard as MyST Markdown lines and the counts of its statuses.
 
     A count line, then one row per result in the paper's order: the quantity, where the paper reports it, the
-    paper's value, this book's (a link to the notebook cell that computed it), the tolerance and the status; the
+    paper's value, this book's (a link to the notebook cell that computed it), the tolerance, the status and, from
+    ``seeds`` (key -> text, see :func:`robustness`), how many seeds of its study meet the paper's claim; the
     reason of a tolerance and of a difference are numbered notes below the table, so rows stay one or two lines
     tall. Wall times follow in a table of their own and are not counted: a time measures the machine. Raises
     ``ValueError`` for a malformed record or an unknown status.
@@ -85,17 +101,19 @@ def scorecard_table(records: list[dict]) -> tuple[list[str], dict[str, int]]:
             why = (ref.why_differs if ref is not None else "") or r.get("note", "")
             if why:
                 status += " " + note(f"{r['quantity']}, why it differs: {why}")
+        robust = (seeds or {}).get(r["key"], "—")
         rows.append(f"| {_cell(r['quantity'])} | {_cell(r['where'])} | {_fmt(r['paper'])} | {value_link(r)} | "
-                    f"{_cell(tolerance)} | {_cell(status)} |")
+                    f"{_cell(tolerance)} | {_cell(status)} | {robust} |")
     with_paper = counts["reproduced"] + counts["differs"]
     lines = [
         f"**{counts['reproduced']} of {with_paper} reproduced.** Of the {with_paper} numbers the paper reports that this "
         f"book recomputes, {counts['reproduced']} are reproduced within their tolerance and {counts['differs']} differ; "
         f"{counts['no paper value']} further results have no paper value to compare with. Wall times are listed "
-        "apart and not counted.",
+        "apart and not counted. *Seeds*: of the independent training runs of the result's seed study, how many meet "
+        "the paper's claim (a dash: not a trained result).",
         "",
-        "| quantity | in the paper | paper | this book | tolerance | status |",
-        "| --- | --- | ---: | ---: | --- | --- |",
+        "| quantity | in the paper | paper | this book | tolerance | status | seeds |",
+        "| --- | --- | ---: | ---: | --- | --- | --- |",
         *rows,
         "",
         *[f"{i}. {_cell(text)}" for i, text in enumerate(notes, 1)],
@@ -113,9 +131,9 @@ class ScorecardDirective(SphinxDirective):
 
     def run(self) -> list[nodes.Node]:
         directory = Path(self.env.srcdir) / "results"  # srcdir is the repository root
-        for path in directory.glob("*.json"):
+        for path in [*directory.glob("*.json"), *directory.glob("studies/*.jsonl")]:
             self.env.note_dependency(str(path))
-        lines, _ = scorecard_table(load_results(directory))
+        lines, _ = scorecard_table(load_results(directory), robustness())
         container = nodes.container(classes=["scorecard"])
         self.state.nested_parse(StringList(lines, source="scorecard"), self.content_offset, container)
         return [container]

@@ -3,13 +3,14 @@ neural networks*. A flat public namespace over its layers, each of which lists i
 dynamics (systems and their costs), controllers, baselines, training, conformal prediction, plotting and the
 book's results. The paper's instances and figures are in :mod:`neuralcontrol.sections`."""
 
-from . import baselines, conformal, controllers, costs, dynamics, plotting, training
+from . import baselines, conformal, controllers, costs, dynamics, plotting, studies, training
 from .baselines import *  # noqa: F401,F403
 from .conformal import *  # noqa: F401,F403
 from .controllers import *  # noqa: F401,F403
 from .costs import *  # noqa: F401,F403
 from .dynamics import *  # noqa: F401,F403
 from .plotting import *  # noqa: F401,F403
+from .studies import *  # noqa: F401,F403
 from .results import PAPER_VALUES, Results, load_results, project_root, status_of, validate_record
 from .training import *  # noqa: F401,F403
 
@@ -18,4 +19,4 @@ __version__ = "0.1.0"
 _RESULTS_API = ["PAPER_VALUES", "Results", "load_results", "project_root", "status_of", "validate_record"]
 
 __all__ = ["__version__", *dynamics.__all__, *costs.__all__, *controllers.__all__, *baselines.__all__,
-           *training.__all__, *conformal.__all__, *plotting.__all__, *_RESULTS_API]
+           *training.__all__, *conformal.__all__, *plotting.__all__, *studies.__all__, *_RESULTS_API]

@@ -1,7 +1,9 @@
-"""``python -m neuralcontrol reproduce SECTION``: see :mod:`neuralcontrol.reproduce`."""
+"""``python -m neuralcontrol reproduce SECTION`` and ``python -m neuralcontrol study NAME``: see
+:mod:`neuralcontrol.reproduce`."""
 
 import sys
 
 from .reproduce import main
 
-sys.exit(main())
+if __name__ == "__main__":  # Dask's worker processes re-import this module: they must not run the command
+    sys.exit(main())

@@ -148,14 +148,72 @@ def _quiet_show():
         yield
 
 
+def find_study(name: str):
+    """A study of the book (:data:`neuralcontrol.sections.studies.STUDIES`) or ``package.module:attribute``, a
+    :class:`neuralcontrol.Study` of a reader's own."""
+    import importlib
+
+    from .sections.studies import STUDIES
+    from .studies import Study
+
+    if ":" in name:
+        module, _, attribute = name.partition(":")
+        try:
+            study = getattr(importlib.import_module(module), attribute)
+        except (ImportError, AttributeError) as error:
+            raise ValueError(f"study {name!r}: {error}") from None
+        if not isinstance(study, Study):
+            raise ValueError(f"study {name!r} is a {type(study).__name__}, not a Study")
+        return study
+    if name not in STUDIES:
+        raise ValueError(f"study must be one of {sorted(STUDIES)}, 'all' or module:attribute, got {name!r}")
+    return STUDIES[name]
+
+
+def study_main(args) -> int:
+    from .sections.studies import STUDIES
+    from .studies import run_study, stale_studies, study_table
+
+    folder = Path(args.out) if args.out else project_root() / "results" / "studies"
+    if args.list or args.name is None:
+        table = study_table(STUDIES, folder)
+        with __import__("pandas").option_context("display.width", 200, "display.max_columns", None):
+            print(table[[c for c in ("result", "N", "median", "within", "stale") if c in table]].to_string())
+        return 0 if args.list else 2
+    try:
+        studies = list(STUDIES.values()) if args.name == "all" else [find_study(args.name)]
+        for study in studies:
+            records = run_study(study, folder, seeds=args.seeds, scheduler=args.scheduler, workers=args.workers)
+            print(f"{study.name}: {len(records)} records in {folder / (study.name + '.jsonl')}")
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: the seeds finished so far are stored; rerun the command to resume", file=sys.stderr)
+        return 130
+    stale = {k: v for k, v in stale_studies({s.name: s for s in studies}, folder).items()}
+    for name, why in stale.items():
+        print(f"warning: study {name}: {why}", file=sys.stderr)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m neuralcontrol", description="neuralcontrol's command line")
     commands = parser.add_subparsers(dest="command", required=True)
+    study = commands.add_parser("study", help="run a seed study on Dask (resumes: stored seeds are skipped)")
+    study.add_argument("name", nargs="?", help="a study of the book, 'all', or module:attribute (a Study of your own)")
+    study.add_argument("--seeds", type=int, help="how many seeds, 0..N-1 (default: the study's own N)")
+    study.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster, one worker per core)")
+    study.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    study.add_argument("--out", help="folder of the records (default: results/studies/)")
+    study.add_argument("--list", action="store_true", help="list the studies and their stored records, and exit")
     run = commands.add_parser("reproduce", help="run one section's computation outside Jupyter")
     run.add_argument("section", nargs="?", help="a paper section (2.1, 2.2, 2.3, 3.1, 3.2, 3.3, 4, 5) or notebook name")
     run.add_argument("--out", help="output folder (default: _build/reproduce/<section>/)")
     run.add_argument("--list", action="store_true", help="list the sections and exit")
     args = parser.parse_args(argv)
+    if args.command == "study":
+        return study_main(args)
     if args.list or args.section is None:
         for number, name in sections(project_root()).items():
             print(f"§{number:<4} {name}")

@@ -15,6 +15,7 @@ from .inventory import (
     optimal_base_stock,
     policy_costs,
     simulate_policy,
+    single_sourcing_policy_cost,
     state_policy,
 )
 from .mpc import MPCResult, receding_horizon_mpc
@@ -25,7 +26,7 @@ __all__ = [
     "cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM", "AGMResult", "adjoint_gradient_method",
     "DirectResult", "direct_optimum", "best_constant_control", "SweepResult", "beverton_holt_sweep",
     "DualSourcingMDP", "DPResult", "PolicyEvaluation", "solve_average_cost", "evaluate_policy",
-    "BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",
+    "BaseStockSolution", "base_stock_cost", "optimal_base_stock", "single_sourcing_policy_cost", "CDIGridResult", "cdi_grid_search",
     "cdi_exact_grid", "dual_sourcing_mdp", "state_policy", "simulate_policy", "policy_costs",
     "MPCResult", "receding_horizon_mpc",
     "RemovalGridResult", "removal_grid_search", "ABMGradientCheck", "abm_gradient_check",

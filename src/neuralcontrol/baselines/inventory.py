@@ -21,9 +21,9 @@ from ..controllers.inventory_policies import CappedDualIndexPolicy
 from ..dynamics.base import rollout
 from ..dynamics.inventory import (DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period,
                                   holding_and_shortage)
-from .dual_sourcing_dp import DualSourcingMDP, PolicyFn, evaluate_policy
+from .dual_sourcing_dp import DualSourcingMDP, PolicyFn, _limit_distribution, _transition_matrix, evaluate_policy
 
-__all__ = ["BaseStockSolution", "base_stock_cost", "optimal_base_stock", "CDIGridResult", "cdi_grid_search",
+__all__ = ["BaseStockSolution", "base_stock_cost", "optimal_base_stock", "single_sourcing_policy_cost", "CDIGridResult", "cdi_grid_search",
            "cdi_exact_grid", "dual_sourcing_mdp", "state_policy", "simulate_policy", "policy_costs"]
 
 
@@ -87,6 +87,54 @@ def optimal_base_stock(system: SingleSourcing, demand: DiscreteDemand) -> BaseSt
     cdf = np.cumsum(pmf)
     level = int(support[np.searchsorted(cdf, fractile - 1e-12)])  # tolerate rounding in the cumsum
     return BaseStockSolution(level=level, cost=base_stock_cost(system, demand, level), critical_fractile=fractile)
+
+
+def single_sourcing_policy_cost(system: SingleSourcing, demand: DiscreteDemand, policy, initial_state, *,
+                                max_states: int = 200_000) -> float:
+    """Exact long-run cost per period of a stationary ``policy`` (a controller ``policy(k, x)``, such as a
+    trained NNC, called with ``k = 0``) from ``initial_state`` ``[I, pipeline]``.
+
+    The states reachable from the start are found breadth first (the policy called once per state,
+    vectorised), and the cost is ``sum_s pi(s) E[c | s]`` with ``pi`` the Cesàro limit of the chain from
+    the start (as :func:`neuralcontrol.evaluate_policy` values a dual-sourcing policy): no simulation.
+    Orders are rounded to integers, as the rollout's integer orders are.
+    """
+    if not isinstance(system, SingleSourcing):
+        raise ValueError(f"system must be a SingleSourcing, got {type(system).__name__}")
+    max_states = check_positive_int(max_states, "max_states")
+    start = np.asarray(initial_state, dtype=np.float64).reshape(-1)
+    if start.shape != (system.n_states,) or np.any(start != np.round(start)):
+        raise ValueError(f"initial_state must hold {system.n_states} integers [I, pipeline], got {initial_state!r}")
+    support = np.asarray(demand.support, dtype=np.int64)
+    pmf = np.asarray(demand.pmf, dtype=np.float64)
+    parameter = next(iter(policy.parameters()), None) if isinstance(policy, torch.nn.Module) else None
+    dtype = parameter.dtype if parameter is not None else torch.float64
+    index = {tuple(start.astype(np.int64)): 0}
+    states, frontier, successors, costs = [start.astype(np.int64)], [0], {}, {}
+    while frontier:
+        x = torch.tensor(np.stack([states[i] for i in frontier]), dtype=torch.float64)
+        with torch.no_grad():  # the policy sees the states in its own precision (integers: exact either way)
+            q = torch.round(policy(0, x.to(dtype)).to(torch.float64).reshape(len(frontier), 1))
+        new = []
+        for d, w in zip(support.tolist(), pmf.tolist()):
+            nxt = system.step(x, q, 0, w=torch.full((len(frontier), 1), float(d), dtype=torch.float64))
+            cost = holding_and_shortage(nxt[:, 0], system.h, system.b).numpy()
+            for row, (i, s) in enumerate(zip(frontier, nxt.numpy().astype(np.int64))):
+                key = tuple(s)
+                if key not in index:
+                    if len(states) >= max_states:
+                        raise ValueError(f"more than max_states={max_states} states are reachable: the policy's "
+                                         f"orders grow without bound")
+                    index[key] = len(states)
+                    states.append(s)
+                    new.append(index[key])
+                successors.setdefault(i, []).append(index[key])
+                costs[i] = costs.get(i, 0.0) + w * float(cost[row])
+        frontier = new
+    n = len(states)
+    cols = np.array([successors[i] for i in range(n)], dtype=np.int64)
+    pi, _ = _limit_distribution(_transition_matrix(cols, pmf, n), 0)
+    return float(pi @ np.array([costs[i] for i in range(n)]))
 
 
 def _cdi_grid(expedited_levels, regular_levels, regular_caps) -> np.ndarray:

@@ -9,7 +9,7 @@ from pathlib import Path
 import matplotlib as mpl
 import matplotlib.pyplot as plt
 
-__all__ = ["BOOK_STYLE", "COLORS", "use_book_style", "save_figure"]
+__all__ = ["BOOK_STYLE", "COLORS", "use_book_style", "save_figure", "plot_seed_values"]
 
 #: Colours named by role, so every section draws the optimum and the learned controller alike.
 COLORS = {
@@ -67,3 +67,39 @@ def save_figure(fig: plt.Figure, label: str, directory: str | os.PathLike | None
     fig.savefig(paths["png"], metadata={"Software": None})
     fig.savefig(paths["pdf"], metadata={"CreationDate": None, "ModDate": None, "Producer": None, "Creator": None})
     return paths
+
+
+def plot_seed_values(values, within, *, label: str, book=None, paper=None, band=None, log: bool = False,
+                     ax=None) -> plt.Figure:
+    """One result over seeds: a box and every seed as a point (filled: within the paper's claim; open: not),
+    the book's own run as a diamond and the paper's value as a dashed line, with its tolerance ``band``
+    ``(low, high)`` shaded where there is one."""
+    import numpy as np
+
+    values, within = np.asarray(values, dtype=float), np.asarray(within, dtype=bool)
+    if values.shape != within.shape:
+        raise ValueError(f"within must have one flag per value: {within.shape} != {values.shape}")
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(3.4, 3.0))
+    else:
+        fig = ax.figure
+    ax.boxplot(values, positions=[0], widths=0.5, showfliers=False, medianprops={"color": COLORS["reference"]})
+    jitter = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else np.zeros(1)
+    ax.scatter(jitter[within], values[within], color=COLORS["nnc"], s=18, zorder=3,
+               label=f"seed within the claim ({within.sum()})")
+    ax.scatter(jitter[~within], values[~within], facecolors="none", edgecolors=COLORS["nnc"], s=18, zorder=3,
+               label=f"seed outside it ({(~within).sum()})")
+    if band is not None:
+        ax.axhspan(*band, color=COLORS["reference"], alpha=0.15, lw=0, label="paper's tolerance")
+    if paper is not None:
+        ax.axhline(paper, color=COLORS["optimum"], ls="--", lw=1, label="paper")
+    if book is not None:
+        ax.scatter([0.32], [book], marker="D", color=COLORS["baseline"], s=30, zorder=4, label="this book's run")
+    if log:
+        ax.set_yscale("log")
+    ax.set_xticks([])
+    ax.set_xlim(-0.6, 0.6)
+    ax.set_ylabel(label)
+    ax.legend(fontsize=7, loc="best")
+    return fig
+

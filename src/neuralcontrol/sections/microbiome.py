@@ -11,14 +11,20 @@ import numpy as np
 import pandas as pd
 import torch
 
+from torch import nn
+
+from ..controllers import NODEC
 from ..dynamics import GeneralizedLotkaVolterra, Solution
 from ..dynamics.continuous import solve_piecewise
 from ..dynamics.lotka_volterra import treatment_cost
 from ..results import project_root
+from ..training import TrainResult, train
 
-__all__ = ["Setup", "load_glv", "Schedule", "course", "j6", "stitch", "plot_parameters", "plot_course"]
+__all__ = ["Setup", "load_glv", "Schedule", "course", "j6", "stitch", "train_nodec", "SOLVER", "plot_parameters",
+           "plot_course"]
 
 CDIF = 8  # C. difficile, the paper's x_9
+SOLVER = {"method": "dopri5", "rtol": 1e-8, "atol": 1e-12}  # the section's solver for every course
 
 
 @dataclass
@@ -107,6 +113,23 @@ def course(system: GeneralizedLotkaVolterra, x0: torch.Tensor, targeted: Optiona
 def j6(pieces: list[Solution], mu: float = 0.01) -> torch.Tensor:
     """Eq. (J6) of a course (:func:`neuralcontrol.treatment_cost` of its treatment and the days after it)."""
     return treatment_cost(pieces[2], pieces[3], species=CDIF, mu=mu)[0]
+
+
+def train_nodec(system: GeneralizedLotkaVolterra, x0: torch.Tensor, schedule: Schedule, untreated: list[Solution],
+                *, epochs: int, lr: float = 1e-3, seed: int = 42, mu: float = 0.01, solver: Optional[dict] = None,
+                progress: bool = False) -> TrainResult:
+    """The paper's NODEC (five hidden layers of four ELUs, a ReLU output) trained by Adam on J6 for ``epochs``
+    epochs, built after ``seed`` (so the seed alone reproduces the run); the best model is kept. Each epoch
+    integrates days 100-150 only: the course before the treatment (``untreated[:2]``) does not depend on it."""
+    solver = SOLVER if solver is None else solver
+
+    def loss_fn(model, epoch):
+        return j6(course(system, x0, lambda t: model(t)[:, 0], schedule, solver, before=untreated[:2]), mu=mu)
+
+    def build():
+        return NODEC(1, hidden=(4,) * 5, activation=nn.ELU, output=nn.ReLU()).double()
+
+    return train(build, loss_fn, epochs=epochs, lr=lr, seed=seed, progress=progress, description="gLV NODEC")
 
 
 def stitch(pieces: list[Solution]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

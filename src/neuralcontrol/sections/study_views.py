@@ -1,0 +1,67 @@
+"""The book's view of its seed studies (:mod:`.studies`): their stored records under ``results/studies/``, the
+count of seeds within each paper claim, the plot each section shows, and the check that a section's own run is
+seed 0 of its study. Reading only: the studies run with ``python -m neuralcontrol study NAME``."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from ..plotting import plot_seed_values
+from ..results import project_root
+from ..studies import load_records
+from .studies import STUDIES
+
+__all__ = ["FOLDER", "records", "within", "summary", "plot", "check_book_run"]
+
+#: Where the book's study records are committed.
+FOLDER = project_root() / "results" / "studies"
+
+
+def records(name: str):
+    """The stored records of the book's study ``name``, one row per seed (:func:`neuralcontrol.load_records`)."""
+    if name not in STUDIES:
+        raise ValueError(f"name must be one of {sorted(STUDIES)}, got {name!r}")
+    return load_records(name, FOLDER)
+
+
+def within(name: str) -> tuple[int, int]:
+    """``(k, N)``: how many of the ``N`` stored seeds of ``name`` meet the paper's claim."""
+    study, table = STUDIES[name], records(name)
+    flags = [bool(study.within(row)) for row in table.to_dict("records")]
+    return sum(flags), len(flags)
+
+
+def summary(name: str) -> str:
+    """``"k of N seeds: <claim>; median ... (min ..., max ...)"``: the line each section prints under its plot."""
+    study, table = STUDIES[name], records(name)
+    k, n = within(name)
+    values = table[study.headline]
+    return (f"{k} of {n} seeds: {study.claim};\n{study.headline} median {values.median():.4g} "
+            f"(min {values.min():.4g}, max {values.max():.4g})")
+
+
+def plot(name: str, book: Optional[float] = None, ax=None):
+    """The distribution of ``name``'s headline value over its seeds, the book's run and the paper's value marked."""
+    study, table = STUDIES[name], records(name)
+    flags = [bool(study.within(row)) for row in table.to_dict("records")]
+    fig = plot_seed_values(table[study.headline], flags, label=f"{study.headline} ({len(table)} seeds)", book=book,
+                           paper=study.paper, band=study.band, log=study.log, ax=ax)
+    fig.axes[0].set_title(name.replace("_", " "))
+    return fig
+
+
+def check_book_run(name: str, values: dict) -> str:
+    """Check that the section's own run, seed 0 of the study, reproduces the stored record of seed 0: each of
+    ``values`` within the study's reproduction tolerance for it. Raises AssertionError where one does not."""
+    study, table = STUDIES[name], records(name)
+    stored = table.loc[table["seed"] == 0]
+    if stored.empty:
+        raise AssertionError(f"study {name}: no stored record of seed 0 in {FOLDER}")
+    stored = stored.iloc[0]
+    for key, new in values.items():
+        if key not in study.check:
+            raise ValueError(f"values: {key!r} has no reproduction tolerance in study {name} (check: {sorted(study.check)})")
+        old = float(stored[key])
+        assert study.check[key].allows(old, float(new)), (
+            f"study {name}, seed 0: {key} = {float(new)!r} does not reproduce the stored {old!r}")
+    return f"this run is seed 0 of the study: its {', '.join(values)} reproduce the stored record"

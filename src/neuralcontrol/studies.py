@@ -1,0 +1,427 @@
+"""Seed studies: one trained result, many independent seeds, on a Dask cluster.
+
+A :class:`Study` names a pure function ``run(seed) -> {value name: number}``: everything but the seed is held
+fixed, so the function of (study, seed) is the whole task, and a task whose worker was lost is simply run again.
+:func:`run_study` sends the seeds not yet stored to a ``dask.distributed`` cluster (by default a
+``LocalCluster`` with one single-threaded worker per core, started here; or any scheduler's address, so the same
+call runs on many machines) and appends each seed's :data:`record <RECORD_KEYS>` to ``<folder>/<study>.jsonl``
+the moment it arrives: one JSON object per line, which ``pandas.read_json(path, lines=True)`` reads. A rerun skips
+the stored seeds (resume). A line that does not parse, lacks a field, repeats a seed or holds a non-finite value
+is reported by :func:`load_records` with its line number, never averaged; :func:`run_study` moves such lines to
+``<study>.rejected.jsonl`` and runs their seeds again.
+
+Each record carries its provenance: the commit, package versions, CPU model, device, wall time, and a hash of the
+library code the study depends on (:func:`code_hash`, docstrings and comments left out), so that
+:func:`stale_studies` can flag records older than the code they came from.
+"""
+
+from __future__ import annotations
+
+import ast
+import fcntl
+import hashlib
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Mapping, Optional
+
+import numpy as np
+import pandas as pd
+
+from ._checks import check_positive_int
+
+__all__ = ["Study", "RECORD_KEYS", "run_study", "load_records", "study_table", "code_hash", "stale_studies",
+           "provenance", "DamagedRecords"]
+
+PACKAGE = Path(__file__).resolve().parent
+# The fields of every record, and their types (values: value name -> finite float, or a list of them)
+RECORD_KEYS = {"study": str, "seed": int, "values": dict, "wall_s": float, "code_hash": str, "commit": str,
+               "versions": dict, "cpu": str, "device": str, "finished": str}
+
+
+@dataclass(frozen=True)
+class Study:
+    """One trained result studied over seeds.
+
+    Args:
+        name: the file stem of its records (``results/studies/<name>.jsonl``).
+        run: ``run(seed)`` trains with that seed, everything else fixed, and returns ``{value: number}``
+            (numbers or lists of numbers). Must be importable by name (a module-level function), as Dask
+            workers import it.
+        seeds: how many seeds the study stores by default.
+        depends: the package's modules the result depends on (``"training"``, ``"sections.mpc"``, a
+            subpackage for all its files), hashed into every record.
+        headline: the value that the book plots and counts.
+        within: ``within(values) -> bool``: does this seed meet the paper's claim (its tolerance)?
+        claim: the paper's claim in words, as the book's table states it.
+        paper: the paper's value of ``headline``, where it gives one.
+        check: the values CI recomputes for seed 0, each with its reproduction tolerance (an object whose
+            ``allows(stored, new)`` says whether ``new`` reproduces ``stored``, such as a
+            :class:`neuralcontrol.results.Reproduction`).
+        section: the notebook that shows the study.
+        scorecard: the recorded results (``PAPER_VALUES`` keys) whose robustness the study measures.
+        band: the paper's tolerance around ``paper`` as ``(low, high)``, for the plot.
+        log: plot ``headline`` on a log scale.
+        check_run: ``check_run(seed)``, a cheaper computation of just the ``check`` values, where the section's
+            own run is not seed 0 of the study (CI recomputes seed 0 with it).
+    """
+
+    name: str
+    run: Callable[[int], Mapping[str, object]]
+    seeds: int
+    depends: tuple[str, ...]
+    headline: str
+    within: Callable[[Mapping[str, object]], bool]
+    claim: str
+    section: str
+    paper: Optional[float] = None
+    check: Mapping[str, object] = field(default_factory=dict)
+    scorecard: tuple[str, ...] = ()
+    band: Optional[tuple[float, float]] = None
+    log: bool = False
+    check_run: Optional[Callable[[int], Mapping[str, object]]] = None
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ValueError(f"name must be an identifier (it names the records' file), got {self.name!r}")
+        check_positive_int(self.seeds, "seeds")
+        for module in self.depends:
+            if not _module_files(module):
+                raise ValueError(f"depends: no module {module!r} in {PACKAGE}")
+
+
+class DamagedRecords(ValueError):
+    """A records file with lines that are not complete, well-formed records; ``lines`` holds their numbers."""
+
+    def __init__(self, path: Path, problems: list[tuple[int, str]]):
+        self.path, self.lines = path, [number for number, _ in problems]
+        detail = "; ".join(f"line {number}: {why}" for number, why in problems[:5])
+        super().__init__(f"{path}: {len(problems)} damaged record(s) ({detail}); rerun the study, which sets "
+                         f"them aside and runs their seeds again")
+
+
+# --- provenance -------------------------------------------------------------------------------------------------
+
+def _module_files(module: str) -> list[Path]:
+    path = PACKAGE.joinpath(*module.split("."))
+    if path.is_dir():
+        return sorted(path.rglob("*.py"))
+    return [path.with_suffix(".py")] if path.with_suffix(".py").is_file() else []
+
+
+def _code_only(source: str) -> str:
+    """The module's syntax tree without docstrings: what the code does, not how it is commented."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree)
+
+
+def code_hash(depends: tuple[str, ...]) -> str:
+    """A hash of the code of ``depends`` (docstrings and comments left out), 16 hex digits."""
+    digest = hashlib.sha256()
+    for module in sorted(set(depends)):
+        for path in _module_files(module):
+            digest.update(str(path.relative_to(PACKAGE)).encode())
+            digest.update(_code_only(path.read_text()).encode())
+    return digest.hexdigest()[:16]
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; elsewhere what :mod:`platform` knows)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _commit() -> str:
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE, capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", str(PACKAGE)], cwd=PACKAGE,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    if head.returncode:
+        return "unknown"
+    return head.stdout.strip() + ("+modified" if dirty.stdout.strip() else "")
+
+
+def provenance() -> dict:
+    """Where and with what a record is computed: commit, package versions, CPU model, device."""
+    import torch
+
+    from . import __version__
+
+    versions = {"python": platform.python_version(), "neuralcontrol": __version__, "torch": torch.__version__,
+                "numpy": np.__version__}
+    for name in ("scipy", "torchdiffeq", "dask", "distributed"):
+        try:
+            versions[name] = __import__(name).__version__
+        except ImportError:
+            pass
+    return {"commit": _commit(), "versions": versions, "cpu": cpu_model(), "device": "cpu"}
+
+
+# --- the task ---------------------------------------------------------------------------------------------------
+
+def _finite(value) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, (int, float)):
+        return math.isfinite(value)
+    if isinstance(value, list):
+        return bool(value) and all(_finite(v) for v in value)
+    return False
+
+
+def _clean(values: Mapping[str, object]) -> dict:
+    out = {}
+    for key, value in values.items():
+        if isinstance(value, (np.ndarray, list, tuple)):
+            value = [float(v) for v in np.asarray(value, dtype=float).ravel()]
+        elif isinstance(value, (bool, np.bool_)):
+            value = float(value)
+        else:
+            value = float(value)
+        out[str(key)] = value
+    return out
+
+
+def compute_record(study: Study, seed: int) -> dict:
+    """Run one seed of ``study`` on one thread and return its record: the task each Dask worker runs."""
+    import torch
+
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    values = _clean(study.run(seed))
+    wall = time.perf_counter() - start
+    bad = [key for key, value in values.items() if not _finite(value)]
+    if bad:
+        raise ValueError(f"study {study.name!r}, seed {seed}: non-finite values {bad}")
+    return {"study": study.name, "seed": int(seed), "values": values, "wall_s": round(wall, 3),
+            "code_hash": code_hash(study.depends), **provenance(),
+            "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
+# --- the records ------------------------------------------------------------------------------------------------
+
+def _problem(record, study: str) -> Optional[str]:
+    if not isinstance(record, dict):
+        return "not a JSON object"
+    missing = [key for key in RECORD_KEYS if key not in record]
+    if missing:
+        return f"missing {missing}"
+    for key, kind in RECORD_KEYS.items():
+        value = record[key]
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) if kind is float else isinstance(value, kind)
+        if not ok or (kind is int and isinstance(value, bool)):
+            return f"{key} is not a {kind.__name__}"
+    if record["study"] != study:
+        return f"belongs to study {record['study']!r}"
+    if record["seed"] < 0:
+        return "negative seed"
+    if not record["values"]:
+        return "no values"
+    bad = [key for key, value in record["values"].items() if not _finite(value)]
+    if bad:
+        return f"values {bad} are not finite numbers"
+    return None
+
+
+def _scan(path: Path, study: str) -> tuple[list[dict], list[tuple[int, str, str]]]:
+    """The good records of ``path`` and its damaged lines (number, reason, text)."""
+    good, damaged, seen = [], [], {}
+    if not path.exists():
+        return good, damaged
+    text = path.read_text()
+    lines = text.split("\n")
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        if number == len(lines):  # the last line lacks its newline: an interrupted write
+            damaged.append((number, "incomplete line (no newline at the end)", line))
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as error:
+            damaged.append((number, f"not JSON ({error.msg})", line))
+            continue
+        why = _problem(record, study)
+        if why is None and record["seed"] in seen:
+            why = f"seed {record['seed']} already on line {seen[record['seed']]}"
+        if why is not None:
+            damaged.append((number, why, line))
+            continue
+        seen[record["seed"]] = number
+        good.append(record)
+    return good, damaged
+
+
+def load_records(study: str, folder: str | os.PathLike) -> pd.DataFrame:
+    """The stored records of ``study`` in ``folder``: one row per seed (sorted), ``values`` spread into columns.
+
+    Raises:
+        DamagedRecords: a line is not a complete, well-formed record, or repeats a seed.
+    """
+    path = Path(folder) / f"{study}.jsonl"
+    good, damaged = _scan(path, study)
+    if damaged:
+        raise DamagedRecords(path, [(n, why) for n, why, _ in damaged])
+    if not good:
+        return pd.DataFrame(columns=["seed", "wall_s", "code_hash", "commit"])
+    rows = [{"seed": r["seed"], **r["values"], "wall_s": r["wall_s"], "code_hash": r["code_hash"],
+             "commit": r["commit"], "cpu": r["cpu"], "device": r["device"]} for r in good]
+    return pd.DataFrame(rows).sort_values("seed").reset_index(drop=True)
+
+
+def _set_aside(path: Path, study: str) -> list[dict]:
+    """Move the damaged lines of ``path`` to ``<study>.rejected.jsonl``; return the good records."""
+    good, damaged = _scan(path, study)
+    if damaged:
+        rejected = path.with_name(f"{study}.rejected.jsonl")
+        with open(rejected, "a") as out:
+            for number, why, line in damaged:
+                out.write(json.dumps({"line": number, "reason": why, "text": line}) + "\n")
+        _write_all(path, good)
+        print(f"{path}: set {len(damaged)} damaged line(s) aside in {rejected.name} "
+              f"({damaged[0][1]}, ...); their seeds run again", file=sys.stderr)
+    return good
+
+
+def _write_all(path: Path, records: list[dict]) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+    os.replace(tmp, path)
+
+
+def _append(path: Path, record: dict) -> None:
+    with open(path, "a") as out:  # one line, flushed and synced: an interruption loses at most this line
+        out.write(json.dumps(record, sort_keys=True) + "\n")
+        out.flush()
+        os.fsync(out.fileno())
+
+
+# --- running ----------------------------------------------------------------------------------------------------
+
+def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] = None,
+              scheduler: Optional[str] = None, workers: Optional[int] = None, progress: bool = True,
+              client=None) -> pd.DataFrame:
+    """Compute the missing seeds ``0 .. seeds-1`` of ``study`` on Dask and append their records; return all.
+
+    Args:
+        study: what to run.
+        folder: where ``<study>.jsonl`` lives (created when missing).
+        seeds: how many seeds the study should have (default ``study.seeds``).
+        scheduler: a ``dask.distributed`` scheduler's address (``tcp://host:8786``); default: a
+            ``LocalCluster`` started here with ``workers`` single-threaded worker processes.
+        workers: local worker processes (default: one per core); only without ``scheduler``.
+        progress: a tqdm bar over the completed seeds.
+        client: an existing ``distributed.Client`` to use instead (e.g. on a dask-jobqueue cluster).
+    """
+    if not isinstance(study, Study):
+        raise ValueError(f"study must be a Study, got {type(study).__name__}")
+    seeds = study.seeds if seeds is None else check_positive_int(seeds, "seeds")
+    if workers is not None:
+        workers = check_positive_int(workers, "workers")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+        raise ValueError(f"scheduler must be an address such as 'tcp://host:8786', got {scheduler!r}")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{study.name}.jsonl"
+    with open(folder / f".{study.name}.lock", "w") as lock:
+        try:  # two runs appending to one file would store a seed twice
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"another run of study {study.name!r} is writing {path}; wait for it") from None
+        stored = {r["seed"] for r in _set_aside(path, study.name)}
+        todo = [seed for seed in range(seeds) if seed not in stored]
+        if progress:
+            print(f"study {study.name}: {len(stored)} seed(s) stored, {len(todo)} to run", file=sys.stderr)
+        if todo:
+            _run_on_dask(study, todo, path, scheduler=scheduler, workers=workers, progress=progress, client=client)
+    return load_records(study.name, folder)
+
+
+def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, workers, progress, client) -> None:
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    own = []
+    if client is None:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, dashboard_address=":0")  # any free port: clusters side by side
+            own.append(cluster)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        own.insert(0, client)
+    try:
+        # pure=False: each submission its own task; key names the seed, so a retried task is the same task
+        futures = [client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False)
+                   for seed in todo]
+        bar = tqdm(total=len(futures), desc=f"study {study.name}", unit="seed", disable=not progress)
+        try:
+            for future in as_completed(futures):
+                record = future.result()
+                _append(path, record)
+                bar.update()
+                future.release()
+        finally:
+            bar.close()
+    finally:
+        for thing in own:
+            thing.close()
+
+
+# --- reading the studies ----------------------------------------------------------------------------------------
+
+def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.DataFrame:
+    """One row per study: N, median and spread of its headline value, k of N within the paper's claim."""
+    rows = {}
+    for name, study in studies.items():
+        records = load_records(name, folder)
+        if records.empty:
+            rows[name] = {"result": study.headline, "N": 0}
+            continue
+        values = records[study.headline].astype(float)
+        flags = [bool(study.within(row)) for row in _value_rows(records)]
+        rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
+                      "min": values.min(), "max": values.max(), "within": sum(flags),
+                      "claim": study.claim, "stale": set(records["code_hash"]) != {code_hash(study.depends)},
+                      "CPU s": records["wall_s"].sum()}
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
+def _value_rows(records: pd.DataFrame):
+    meta = {"seed", "wall_s", "code_hash", "commit", "cpu", "device"}
+    for _, row in records.iterrows():
+        yield {key: value for key, value in row.items() if key not in meta}
+
+
+def stale_studies(studies: Mapping[str, Study], folder: str | os.PathLike) -> dict[str, str]:
+    """Studies whose stored records were computed from other code than the current one: name -> why."""
+    stale = {}
+    for name, study in studies.items():
+        records = load_records(name, folder)
+        current = code_hash(study.depends)
+        if records.empty:
+            stale[name] = "no records"
+        elif set(records["code_hash"]) != {current}:
+            old = int((records["code_hash"] != current).sum())
+            stale[name] = f"{old} of {len(records)} records come from other code than the current ({current})"
+    return stale

@@ -1,0 +1,26 @@
+"""A tiny study for the engine's tests (tests/test_studies.py): each seed sleeps, then returns numbers that are
+a pure function of the seed, so a rerun, a retried task or a resumed command must store exactly these."""
+
+import time
+
+from neuralcontrol.studies import Study
+
+
+def values(seed: int) -> dict:
+    return {"value": 0.5 * seed, "square": float(seed * seed), "pair": [float(seed), 1.0]}
+
+
+def run_tiny(seed: int) -> dict:
+    time.sleep(0.2)
+    return values(seed)
+
+
+def run_slow(seed: int) -> dict:
+    time.sleep(1.5)
+    return values(seed)
+
+
+TINY = Study("tiny", run_tiny, seeds=6, depends=("studies",), headline="value", within=lambda v: v["value"] < 2,
+             claim="value below 2", section="none")
+SLOW = Study("slow", run_slow, seeds=8, depends=("studies",), headline="value", within=lambda v: v["value"] < 2,
+             claim="value below 2", section="none")
