@@ -24,6 +24,7 @@ parts:
     chapters:
       - file: book/conclusions
       - file: book/scorecard
+      - file: book/seed_studies
       - file: book/errata
   - caption: Using the library
     chapters:

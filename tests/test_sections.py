@@ -94,7 +94,7 @@ def test_block_move_terminal_loss_training_and_sweeps():
     table = bm.sweep(setup, depths=[2], widths=[4], activations=("ELU",), epochs=2)
     assert table[["hidden layers", "neurons per layer"]].values.tolist() == [[2, 6], [1, 4]]
     mus = bm.mu_sweep(setup, [0.0, 1.0], epochs=2)
-    assert list(mus.columns) == ["mu", "J4", "W", "max |u - 1|"]
+    assert list(mus.columns) == ["mu", "J4", "W", "max |u - 1|", "best epoch"]
     with pytest.raises(ValueError, match="bound"):
         setup.controller(1, bound="tanh")
 

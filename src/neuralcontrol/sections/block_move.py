@@ -94,7 +94,7 @@ def sweep(setup: Setup, depths, widths, activations=("ELU", "ReLU"), *, epochs: 
 
 def mu_sweep(setup: Setup, mus, *, epochs: int = 100, lr: float = 0.1, seed: int = 0) -> pd.DataFrame:
     """J5 = J4 + mu W with 8 x 6 ELUs, Kaiming-uniform weights and biases 1e-2, Adam lr 0.1: for
-    each ``mu``, the best model's terminal error J4, work W and max |u - 1|. The bound is the sigmoid:
+    each ``mu``, the best model's terminal error J4, work W, max |u - 1| and its epoch. The bound is the sigmoid:
     a learning rate of 0.1 throws a clamped network outside [0, 2], where its gradient is zero."""
     rows = []
     for mu in mus:
@@ -103,7 +103,7 @@ def mu_sweep(setup: Setup, mus, *, epochs: int = 100, lr: float = 0.1, seed: int
         with torch.no_grad():
             s = setup.solve(result.best_model)
         rows.append({"mu": mu, "J4": float(terminal_loss(s, setup)), "W": float(mechanical_work(s)[0]),
-                     "max |u - 1|": float((s.u[:, 0, 0] - 1).abs().max())})
+                     "max |u - 1|": float((s.u[:, 0, 0] - 1).abs().max()), "best epoch": result.best_epoch})
     return pd.DataFrame(rows)
 
 
