@@ -56,7 +56,7 @@ def test_block_move_seed_0_reproduces_its_record():
 
 def test_a_book_run_that_moved_fails_its_check():
     stored = float(views.records("mpc").set_index("seed").loc[0, "J10"])
-    assert "reproduce the stored record" in views.check_book_run("mpc", {"J10": stored})
+    assert "matches its stored record in J10" in views.check_book_run("mpc", {"J10": stored})
     with pytest.raises(AssertionError, match="does not reproduce"):
         views.check_book_run("mpc", {"J10": stored * (1 + 1e-4)})
     with pytest.raises(ValueError, match="no reproduction tolerance"):

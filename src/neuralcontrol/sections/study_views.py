@@ -64,4 +64,4 @@ def check_book_run(name: str, values: dict) -> str:
         old = float(stored[key])
         assert study.check[key].allows(old, float(new)), (
             f"study {name}, seed 0: {key} = {float(new)!r} does not reproduce the stored {old!r}")
-    return f"this run is seed 0 of the study: its {', '.join(values)} reproduce the stored record"
+    return f"this run is seed 0 of the study, and matches its stored record in {', '.join(values)}"
