@@ -13,8 +13,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from neuralcontrol.studies import RECORD_KEYS, DamagedRecords, Study, code_hash, load_records, run_study, \
-    stale_studies, study_table
+from neuralcontrol.studies import RECORD_KEYS, DamagedRecords, Study, load_records, run_study, stale_studies, \
+    study_table
 
 import study_fixture
 from study_fixture import SLOW, TINY
@@ -34,7 +34,7 @@ def test_each_seed_is_one_record_with_its_provenance_that_pandas_reads(tmp_path)
     assert sorted(raw["seed"]) == [0, 1, 2, 3]
     for record in _lines(tmp_path / "tiny.jsonl"):
         assert set(RECORD_KEYS) <= set(record)
-        assert record["code_hash"] == code_hash(TINY.depends)
+        assert record["code_hash"] == TINY.code_hash
         assert record["versions"]["torch"] and record["versions"]["dask"] and record["cpu"]
         assert record["values"]["pair"] == [float(record["seed"]), 1.0]
 
@@ -118,7 +118,7 @@ def test_records_from_other_code_are_flagged_stale(tmp_path):
     run_study(TINY, tmp_path, seeds=2, workers=1, progress=False)
     assert stale_studies({"tiny": TINY}, tmp_path) == {}
     path = tmp_path / "tiny.jsonl"
-    path.write_text(path.read_text().replace(code_hash(TINY.depends), "0123456789abcdef", 1))
+    path.write_text(path.read_text().replace(TINY.code_hash, "0123456789abcdef", 1))
     assert "1 of 2 records" in stale_studies({"tiny": TINY}, tmp_path)["tiny"]
     table = study_table({"tiny": TINY}, tmp_path)
     assert bool(table.loc["tiny", "stale"]) and table.loc["tiny", "within"] == 2
@@ -137,6 +137,26 @@ def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path, mo
     assert engine.code_hash(("m",)) == before
     module.write_text('x = 2\n')
     assert engine.code_hash(("m",)) != before
+
+
+def test_the_code_hash_follows_a_run_function_into_its_helpers_and_constants(tmp_path, monkeypatch):
+    import importlib
+
+    import neuralcontrol.studies as engine
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+
+    def run_hash(source):
+        (tmp_path / "study_module.py").write_text(source)
+        sys.modules.pop("study_module", None)
+        return engine.code_hash((), (importlib.import_module("study_module").run,))
+
+    base = "N = 3\n\ndef helper(s):\n    return s * N\n\ndef run(seed):\n    return {'v': helper(seed)}\n"
+    before = run_hash(base)
+    assert run_hash(base.replace("def run(seed):", 'def run(seed):\n    """Doc."""')) == before
+    assert run_hash(base.replace("N = 3", "N = 4")) != before  # a constant it reads
+    assert run_hash(base.replace("s * N", "s + N")) != before  # a helper it calls
+    assert run_hash(base + "\ndef unrelated():\n    return 1\n") == before  # what it does not use
 
 
 def test_bad_input_is_refused_before_any_work(tmp_path):

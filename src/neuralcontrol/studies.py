@@ -57,7 +57,8 @@ class Study:
             workers import it.
         seeds: how many seeds the study stores by default.
         depends: the package's modules the result depends on (``"training"``, ``"sections.mpc"``, a
-            subpackage for all its files), hashed into every record.
+            subpackage for all its files); their code, and that of ``run`` with the functions and constants it
+            uses from its own module, is hashed into every record (:attr:`code_hash`).
         headline: the value that the book plots and counts.
         within: ``within(values) -> bool``: does this seed meet the paper's claim (its tolerance)?
         claim: the paper's claim in words, as the book's table states it.
@@ -87,6 +88,11 @@ class Study:
     band: Optional[tuple[float, float]] = None
     log: bool = False
     check_run: Optional[Callable[[int], Mapping[str, object]]] = None
+
+    @property
+    def code_hash(self) -> str:
+        """The hash of the code this study's records come from (:func:`code_hash`)."""
+        return code_hash(self.depends, (self.run,) + ((self.check_run,) if self.check_run else ()))
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():
@@ -127,13 +133,49 @@ def _code_only(source: str) -> str:
     return ast.dump(tree)
 
 
-def code_hash(depends: tuple[str, ...]) -> str:
-    """A hash of the code of ``depends`` (docstrings and comments left out), 16 hex digits."""
+def _function_closure(function: Callable) -> dict[str, str]:
+    """The code of ``function`` and of what it uses from its own module: the functions it calls there (their
+    code, recursively, lambdas and nested functions included) and the constants it reads (their repr)."""
+    import inspect
+    import textwrap
+
+    module = sys.modules[function.__module__]
+    found, stack = {}, [function]
+    while stack:
+        f = stack.pop()
+        key = f"{f.__module__}.{f.__qualname__}"
+        if key in found:
+            continue
+        found[key] = _code_only(textwrap.dedent(inspect.getsource(f)))
+        codes, names = [f.__code__], set()
+        while codes:
+            code = codes.pop()
+            names.update(code.co_names)
+            codes.extend(c for c in code.co_consts if inspect.iscode(c))
+        for name in sorted(names):
+            value = module.__dict__.get(name)
+            if inspect.isfunction(value) and value.__module__ == module.__name__:
+                stack.append(getattr(value, "__wrapped__", value))
+            elif hasattr(value, "cache_info") and hasattr(value, "__wrapped__"):  # an lru_cache'd helper
+                stack.append(value.__wrapped__)
+            elif isinstance(value, (int, float, str, tuple, frozenset)) or (
+                    hasattr(value, "__dataclass_fields__") and not isinstance(value, type)):
+                found[f"{module.__name__}.{name}"] = repr(value)
+    return found
+
+
+def code_hash(depends: tuple[str, ...], functions: tuple[Callable, ...] = ()) -> str:
+    """A hash of the code of the modules ``depends`` and of ``functions`` with what they use from their own module
+    (docstrings and comments left out), 16 hex digits."""
     digest = hashlib.sha256()
     for module in sorted(set(depends)):
         for path in _module_files(module):
             digest.update(str(path.relative_to(PACKAGE)).encode())
             digest.update(_code_only(path.read_text()).encode())
+    for function in functions:
+        for key, code in sorted(_function_closure(function).items()):
+            digest.update(key.encode())
+            digest.update(code.encode())
     return digest.hexdigest()[:16]
 
 
@@ -213,7 +255,7 @@ def compute_record(study: Study, seed: int) -> dict:
     if bad:
         raise ValueError(f"study {study.name!r}, seed {seed}: non-finite values {bad}")
     return {"study": study.name, "seed": int(seed), "values": values, "wall_s": round(wall, 3),
-            "code_hash": code_hash(study.depends), **provenance(),
+            "code_hash": study.code_hash, **provenance(),
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 
@@ -402,7 +444,7 @@ def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.D
         flags = [bool(study.within(row)) for row in _value_rows(records)]
         rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
                       "min": values.min(), "max": values.max(), "within": sum(flags),
-                      "claim": study.claim, "stale": set(records["code_hash"]) != {code_hash(study.depends)},
+                      "claim": study.claim, "stale": set(records["code_hash"]) != {study.code_hash},
                       "CPU s": records["wall_s"].sum()}
     return pd.DataFrame.from_dict(rows, orient="index")
 
@@ -418,7 +460,7 @@ def stale_studies(studies: Mapping[str, Study], folder: str | os.PathLike) -> di
     stale = {}
     for name, study in studies.items():
         records = load_records(name, folder)
-        current = code_hash(study.depends)
+        current = study.code_hash
         if records.empty:
             stale[name] = "no records"
         elif set(records["code_hash"]) != {current}:

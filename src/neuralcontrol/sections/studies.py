@@ -30,8 +30,9 @@ from . import predator_prey as pp
 
 __all__ = ["STUDIES", "late_gain", "DEPTHS", "ONE_LAYER_WIDTHS", "MICROBIOME_EPOCHS", "MICROBIOME_SEED"]
 
-# what every study's records depend on, besides its section: this module (the runs) and the training stack
-TRAINING = ("sections.studies", "training", "controllers", "dynamics", "costs", "_checks")
+# what every study's records depend on besides its section and its run function (hashed with the helpers and
+# constants it uses from this module, see neuralcontrol.Study.code_hash): the training stack
+TRAINING = ("training", "controllers", "dynamics", "costs", "_checks")
 
 
 def late_gain(history: list[float]) -> float:
@@ -68,9 +69,12 @@ def run_single_sourcing(seed: int) -> dict:
     fit = inv.train_nnc(setup, seed)
     model = fit.best_model
     start = model.initial(1).detach()[0].round()
-    cost = single_sourcing_policy_cost(setup.system, setup.demand, model, start)
+    try:
+        cost = single_sourcing_policy_cost(setup.system, setup.demand, model, start)
+    except ValueError:  # the learned orders let the inventory grow without bound: no finite long-run cost
+        return {"bounded": 0.0, "best_epoch": fit.best_epoch}
     optimum = optimal_base_stock(setup.system, setup.demand).cost
-    return {"exact_cost": cost, "gap": (cost - optimum) / optimum, "best_epoch": fit.best_epoch}
+    return {"exact_cost": cost, "gap": (cost - optimum) / optimum, "bounded": 1.0, "best_epoch": fit.best_epoch}
 
 
 @lru_cache(maxsize=None)
@@ -174,11 +178,14 @@ def run_kuramoto(seed: int) -> dict:
     from ``seed`` and the AGM's random initial control from ``seed + 1`` (seed 0 is the section's own run)."""
     instance = ku.Setup(rows=50, cols=50, T=0.5, K_factor=0.1, seed=1, periodic=False, theta_std=0.2,
                         omega_std=0.2)
-    table = ku.compare_methods(instance, setups=(("NODEC", "rk4"), ("AGM", "rk4")), repeats=1,
-                               nodecs={"NODEC": {"seed": seed}}, agm_seed=seed + 1).table.set_index("method")
+    try:
+        table = ku.compare_methods(instance, setups=(("NODEC", "rk4"), ("AGM", "rk4")), repeats=1,
+                                   nodecs={"NODEC": {"seed": seed}}, agm_seed=seed + 1).table.set_index("method")
+    except ValueError:  # no learning rate takes this start to r(T) >= 0.9999 in one gradient step
+        return {"reached": 0.0}
     return {"energy_ratio": table.loc["NODEC", "energy"] / table.loc["AGM", "energy"],
             "order_ratio": table.loc["NODEC", "r(T)"] / table.loc["AGM", "r(T)"],
-            "lr_nodec": table.loc["NODEC", "lr"], "lr_agm": table.loc["AGM", "lr"]}
+            "lr_nodec": table.loc["NODEC", "lr"], "lr_agm": table.loc["AGM", "lr"], "reached": 1.0}
 
 
 # --- §4 and §5: the NODEC of the cubic system and its conformal intervals --------------------------------------
@@ -245,7 +252,8 @@ STUDIES = {study.name: study for study in [
     Study("single_sourcing", run_single_sourcing, seeds=20, section="inventory",
           depends=("sections.inventory", "baselines.inventory", "baselines.dual_sourcing_dp", *TRAINING),
           headline="exact_cost", paper=_paper("inventory.single_nnc_cost")[0], band=_band("inventory.single_nnc_cost"),
-          within=lambda v: v["gap"] <= 0.01, claim="exact cost within 1 % of the optimum 10 (the paper: approaches 10)",
+          within=lambda v: v["bounded"] == 1 and v["gap"] <= 0.01,
+          claim="exact cost within 1 % of the optimum 10 (the paper: approaches 10)",
           check={"exact_cost": trained(1e-9, "an exact policy value: a policy that moved is another result")},
           scorecard=("inventory.single_nnc_cost",)),
     Study("dual_sourcing", run_dual_sourcing, seeds=10, section="inventory",
@@ -277,8 +285,8 @@ STUDIES = {study.name: study for study in [
     Study("kuramoto", run_kuramoto, seeds=10, section="kuramoto",
           depends=("sections.kuramoto", "baselines.adjoint_gradient", *TRAINING),
           headline="energy_ratio", paper=_paper("kuramoto.energy_ratio")[0], band=_band("kuramoto.energy_ratio"),
-          within=lambda v: abs(v["energy_ratio"] - 1) <= 0.02 and abs(v["order_ratio"] - 1) <= 1e-3,
-          claim="the NODEC's energy within 2 % of the AGM's at the same r(T) (± 1e-3)",
+          within=lambda v: v["reached"] == 1 and abs(v["energy_ratio"] - 1) <= 0.02 and abs(v["order_ratio"] - 1) <= 1e-3,
+          claim="one step reaches r(T) = 0.9999, with the NODEC's energy within 2 % of the AGM's",
           check={"energy_ratio": trained(1e-3, "as kuramoto.energy_ratio (bisected learning rates)"),
                  "order_ratio": STEADY_TRAINING},
           scorecard=("kuramoto.energy_ratio", "kuramoto.order_ratio")),

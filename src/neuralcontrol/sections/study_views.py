@@ -35,16 +35,21 @@ def summary(name: str) -> str:
     """``"k of N seeds: <claim>; median ... (min ..., max ...)"``: the line each section prints under its plot."""
     study, table = STUDIES[name], records(name)
     k, n = within(name)
-    values = table[study.headline]
+    values = table[study.headline].dropna()
+    missing = f"; {n - len(values)} seed(s) gave none" if len(values) < n else ""
     return (f"{k} of {n} seeds: {study.claim};\n{study.headline} median {values.median():.4g} "
-            f"(min {values.min():.4g}, max {values.max():.4g})")
+            f"(min {values.min():.4g}, max {values.max():.4g}){missing}")
 
 
 def plot(name: str, book: Optional[float] = None, ax=None):
-    """The distribution of ``name``'s headline value over its seeds, the book's run and the paper's value marked."""
+    """The distribution of ``name``'s headline value over its seeds, the book's run and the paper's value marked;
+    seeds without the value (failed runs) are counted in the label."""
     study, table = STUDIES[name], records(name)
     flags = [bool(study.within(row)) for row in table.to_dict("records")]
-    fig = plot_seed_values(table[study.headline], flags, label=f"{study.headline} ({len(table)} seeds)", book=book,
+    shown = table[study.headline].notna().to_numpy()  # a seed that gave no value (a failed run) is not a point
+    flags = [flag for flag, keep in zip(flags, shown) if keep]
+    label = f"{study.headline} ({shown.sum()} of {len(table)} seeds)"
+    fig = plot_seed_values(table[study.headline][shown], flags, label=label, book=book,
                            paper=study.paper, band=study.band, log=study.log, ax=ax)
     fig.axes[0].set_title(name.replace("_", " "))
     return fig
