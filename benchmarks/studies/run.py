@@ -38,7 +38,7 @@ def main() -> int:
         new = load_records(STUDY, folder).set_index("seed")
         same = bool(np.array_equal(new["gap"].to_numpy(), stored.loc[new.index, "gap"].to_numpy()))
         runs.append({"workers": workers, "seeds": args.seeds, "wall (s)": round(wall, 1),
-                     "CPU s of the seeds": round(float(new["wall_s"].sum()), 1), "same records as stored": same})
+                     "seconds of the seeds": round(float(new["wall_s"].sum()), 1), "same records as stored": same})
         print(f"{workers} worker(s): {wall:.1f} s", file=sys.stderr)
     for run in runs:
         run["speed-up"] = round(runs[0]["wall (s)"] / run["wall (s)"], 2)

@@ -433,7 +433,8 @@ def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, worker
 # --- reading the studies ----------------------------------------------------------------------------------------
 
 def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.DataFrame:
-    """One row per study: N, median and spread of its headline value, k of N within the paper's claim."""
+    """One row per study: N, median and spread of its headline value, k of N within the paper's claim, whether
+    its records are stale, and the summed wall time of its seeds (``seed s``)."""
     rows = {}
     for name, study in studies.items():
         records = load_records(name, folder)
@@ -445,7 +446,7 @@ def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.D
         rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
                       "min": values.min(), "max": values.max(), "within": sum(flags),
                       "claim": study.claim, "stale": set(records["code_hash"]) != {study.code_hash},
-                      "CPU s": records["wall_s"].sum()}
+                      "seed s": records["wall_s"].sum()}
     return pd.DataFrame.from_dict(rows, orient="index")
 
 
