@@ -41,7 +41,7 @@ __all__ = ["Study", "RECORD_KEYS", "run_study", "load_records", "study_table", "
            "provenance", "DamagedRecords"]
 
 PACKAGE = Path(__file__).resolve().parent
-# The fields of every record, and their types (values: value name -> finite float, or a list of them)
+#: The fields of every record and their types (``values``: value name -> a finite float or a list of them).
 RECORD_KEYS = {"study": str, "seed": int, "values": dict, "wall_s": float, "code_hash": str, "commit": str,
                "versions": dict, "cpu": str, "device": str, "finished": str}
 

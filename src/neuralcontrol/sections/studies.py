@@ -242,6 +242,7 @@ def _block_move_check(seed: int) -> dict:
     return {"J4 8x6": fit.best_loss}
 
 
+#: The book's seed studies, by name.
 STUDIES = {study.name: study for study in [
     Study("beverton_holt", run_beverton_holt, seeds=20, section="beverton_holt",
           depends=("sections.beverton_holt", "baselines.pontryagin", *TRAINING),

@@ -32,12 +32,13 @@ def within(name: str) -> tuple[int, int]:
 
 
 def summary(name: str) -> str:
-    """``"k of N seeds: <claim>; median ... (min ..., max ...)"``: the line each section prints under its plot."""
+    """``"k of N seeds meet the claim:"``, the claim, and the headline's median, smallest and largest value: the lines
+    each section prints above its plot."""
     study, table = STUDIES[name], records(name)
     k, n = within(name)
     values = table[study.headline].dropna()
     missing = f"; {n - len(values)} seed(s) gave none" if len(values) < n else ""
-    return (f"{k} of {n} seeds: {study.claim};\n{study.headline} median {values.median():.4g} "
+    return (f"{k} of {n} seeds meet the claim:\n  {study.claim}\n{study.headline}: median {values.median():.4g} "
             f"(min {values.min():.4g}, max {values.max():.4g}){missing}")
 
 
@@ -69,4 +70,4 @@ def check_book_run(name: str, values: dict) -> str:
         old = float(stored[key])
         assert study.check[key].allows(old, float(new)), (
             f"study {name}, seed 0: {key} = {float(new)!r} does not reproduce the stored {old!r}")
-    return f"this run is seed 0 of the study, and matches its stored record in {', '.join(values)}"
+    return f"this run is seed 0 of the study and matches its stored record in\n  {', '.join(values)}"
