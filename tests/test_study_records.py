@@ -41,8 +41,9 @@ def test_the_studies_records_come_from_the_current_code():
 def test_no_seed_beats_an_exact_optimum():
     # The optimum is exact (a Pontryagin sweep, a closed form, a DP solved to 1e-9): a learned policy may come
     # close to it, never past it, beyond the optimum's own accuracy.
+    # (a seed without a value, such as a single-sourcing policy with no finite long-run cost, beats nothing)
     assert (views.records("beverton_holt")["gap"] >= -1e-9).all()
-    assert (views.records("single_sourcing")["gap"] >= -1e-12).all()
+    assert (views.records("single_sourcing")["gap"].dropna() >= -1e-12).all()
     assert (views.records("dual_sourcing")["gap"] >= -1e-9).all()
 
 
@@ -56,7 +57,7 @@ def test_block_move_seed_0_reproduces_its_record():
 
 def test_a_book_run_that_moved_fails_its_check():
     stored = float(views.records("mpc").set_index("seed").loc[0, "J10"])
-    assert "matches its stored record in J10" in views.check_book_run("mpc", {"J10": stored})
+    assert views.check_book_run("mpc", {"J10": stored}).endswith("matches its stored record in\n  J10")
     with pytest.raises(AssertionError, match="does not reproduce"):
         views.check_book_run("mpc", {"J10": stored * (1 + 1e-4)})
     with pytest.raises(ValueError, match="no reproduction tolerance"):

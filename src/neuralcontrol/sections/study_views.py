@@ -52,7 +52,7 @@ def plot(name: str, book: Optional[float] = None, ax=None):
     label = f"{study.headline} ({shown.sum()} of {len(table)} seeds)"
     fig = plot_seed_values(table[study.headline][shown], flags, label=label, book=book,
                            paper=study.paper, band=study.band, log=study.log, ax=ax)
-    fig.axes[0].set_title(name.replace("_", " "))
+    (ax if ax is not None else fig.axes[0]).set_title(name.replace("_", " "))
     return fig
 
 
