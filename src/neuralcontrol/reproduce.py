@@ -191,8 +191,7 @@ def study_main(args) -> int:
     except KeyboardInterrupt:
         print("interrupted: the seeds finished so far are stored; rerun the command to resume", file=sys.stderr)
         return 130
-    stale = {k: v for k, v in stale_studies({s.name: s for s in studies}, folder).items()}
-    for name, why in stale.items():
+    for name, why in stale_studies({s.name: s for s in studies}, folder).items():
         print(f"warning: study {name}: {why}", file=sys.stderr)
     return 0
 

@@ -235,10 +235,8 @@ def _clean(values: Mapping[str, object]) -> dict:
     for key, value in values.items():
         if isinstance(value, (np.ndarray, list, tuple)):
             value = [float(v) for v in np.asarray(value, dtype=float).ravel()]
-        elif isinstance(value, (bool, np.bool_)):
-            value = float(value)
         else:
-            value = float(value)
+            value = float(value)  # numpy scalars, 0-d tensors and flags become plain floats
         out[str(key)] = value
     return out
 
@@ -442,18 +440,12 @@ def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.D
             rows[name] = {"result": study.headline, "N": 0}
             continue
         values = records[study.headline].astype(float)
-        flags = [bool(study.within(row)) for row in _value_rows(records)]
+        flags = [bool(study.within(row)) for row in records.to_dict("records")]
         rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
                       "min": values.min(), "max": values.max(), "within": sum(flags),
                       "claim": study.claim, "stale": set(records["code_hash"]) != {study.code_hash},
                       "seed s": records["wall_s"].sum()}
     return pd.DataFrame.from_dict(rows, orient="index")
-
-
-def _value_rows(records: pd.DataFrame):
-    meta = {"seed", "wall_s", "code_hash", "commit", "cpu", "device"}
-    for _, row in records.iterrows():
-        yield {key: value for key, value in row.items() if key not in meta}
 
 
 def stale_studies(studies: Mapping[str, Study], folder: str | os.PathLike) -> dict[str, str]:
