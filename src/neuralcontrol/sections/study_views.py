@@ -24,10 +24,14 @@ def records(name: str):
     return load_records(name, FOLDER)
 
 
+def _flags(name: str, table) -> list[bool]:
+    """Whether each stored seed (a row of ``table``) meets the study's claim."""
+    return [bool(STUDIES[name].within(row)) for row in table.to_dict("records")]
+
+
 def within(name: str) -> tuple[int, int]:
     """``(k, N)``: how many of the ``N`` stored seeds of ``name`` meet the paper's claim."""
-    study, table = STUDIES[name], records(name)
-    flags = [bool(study.within(row)) for row in table.to_dict("records")]
+    flags = _flags(name, records(name))
     return sum(flags), len(flags)
 
 
@@ -46,7 +50,7 @@ def plot(name: str, book: Optional[float] = None, ax=None):
     """The distribution of ``name``'s headline value over its seeds, the book's run and the paper's value marked;
     seeds without the value (failed runs) are counted in the label."""
     study, table = STUDIES[name], records(name)
-    flags = [bool(study.within(row)) for row in table.to_dict("records")]
+    flags = _flags(name, table)
     shown = table[study.headline].notna().to_numpy()  # a seed that gave no value (a failed run) is not a point
     flags = [flag for flag, keep in zip(flags, shown) if keep]
     label = f"{study.headline} ({shown.sum()} of {len(table)} seeds)"
