@@ -99,6 +99,44 @@ def test_cdi_grid_search_uses_common_random_numbers():
     assert a.best_cost == min(a.costs)
 
 
+@pytest.mark.parametrize("use_numpy", [True, False])
+@pytest.mark.parametrize("lead_times", [(2, 0), (3, 1)])
+def test_cdi_grid_search_kernel_equals_the_policy_in_the_generic_rollout(lead_times, use_numpy):
+    # The grid search's integer kernel against CappedDualIndexPolicy in nc.rollout on the same paths: whole
+    # numbers throughout, so the costs agree to the rounding of the float sums (1e-12 of costs near 25).
+    from neuralcontrol.baselines.inventory import _cdi_grid, _cdi_path_costs
+
+    system = DualSourcing(regular_order_cost=1.0, lead_time_regular=lead_times[0], lead_time_expedited=lead_times[1])
+    demand, periods, warmup, M = DiscreteDemand.uniform(0, 4), 120, 20, 3
+    grid = _cdi_grid([2, 4], [9, 11], [0, 2, 5])
+    D = demand.sample((periods, M, 1), generator=torch.Generator().manual_seed(5), dtype=f64)
+    for initial in (None, -2):
+        fast = _cdi_path_costs(system, torch.as_tensor(grid, dtype=torch.int32), D[..., 0].int(), warmup, initial,
+                               use_numpy=use_numpy)
+        for g, (s_e, s_r, cap) in enumerate(grid.tolist()):
+            x0 = torch.zeros(M, system.n_states, dtype=f64)
+            x0[:, 0] = s_e if initial is None else initial
+            x, u = nc.rollout(system, x0, periods, controller=CappedDualIndexPolicy(system, s_e, s_r, cap), w=D)
+            slow = average_cost_per_period(system, x[warmup:], u[warmup:])
+            assert torch.allclose(fast[g], slow, rtol=0, atol=1e-12)
+
+
+def test_cdi_grid_search_gives_each_point_its_standard_error():
+    system, demand = DualSourcing(), DiscreteDemand.uniform(0, 4)
+    result = cdi_grid_search(system, demand, [4], [9, 10], [3], periods=200, warmup=20, trajectories=6, seed=2)
+    D = demand.sample((200, 6, 1), generator=torch.Generator().manual_seed(2), dtype=f64)
+    for (s_e, s_r, cap), mean, error in zip(result.parameters.tolist(), result.costs, result.standard_errors):
+        x0 = torch.zeros(6, system.n_states, dtype=f64)
+        x0[:, 0] = s_e
+        x, u = nc.rollout(system, x0, 200, controller=CappedDualIndexPolicy(system, s_e, s_r, cap), w=D)
+        per_path = average_cost_per_period(system, x[20:], u[20:])
+        # the sample standard deviation over the paths over sqrt(paths); 1e-12: float rounding
+        assert abs(mean - float(per_path.mean())) < 1e-12
+        assert abs(error - float(per_path.std() / 6**0.5)) < 1e-12 and error > 0
+    assert math.isnan(cdi_grid_search(system, demand, [4], [9], [3], periods=50, warmup=5, trajectories=1)
+                      .standard_errors[0])  # one path: no spread to estimate
+
+
 def test_initial_inventory_is_an_integer_with_a_gradient():
     init = InitialInventory(3, value=4.4)
     x0 = init(5)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from numbers import Integral
 from typing import Optional, Sequence
 
 import numpy as np
@@ -41,7 +42,11 @@ def state_policy(system: DualSourcing, controller, dtype: torch.dtype = torch.fl
     policy of the exact MDP: ``policy(I (S,), regular (S, l_r), expedited (S, l_e)) -> (q_r, q_e)``.
 
     The controller must return whole numbers (as the straight-through estimators do); anything else
-    raises, since the exact evaluation is only defined for integer orders."""
+    raises, since the exact evaluation is only defined for integer orders. A capped dual index policy with
+    whole-number parameters is evaluated by its numpy twin, :meth:`~neuralcontrol.CappedDualIndexPolicy.state_orders`."""
+    if isinstance(controller, CappedDualIndexPolicy) and all(
+            isinstance(v, Integral) and not isinstance(v, bool) for v in (controller.s_e, controller.s_r, controller.cap)):
+        return controller.state_orders
     device = None
     if isinstance(controller, torch.nn.Module):
         first = next(controller.parameters(), None)
@@ -149,19 +154,83 @@ def _cdi_grid(expedited_levels, regular_levels, regular_caps) -> np.ndarray:
 
 @dataclass(frozen=True)
 class CDIGridResult:
-    """The grid, each point's mean cost per period on the common trajectories, and the best point."""
+    """The grid, each point's mean cost per period on the common trajectories with its standard error over
+    them, and the best point."""
 
     parameters: np.ndarray  # (G, 3): S_e, S_r, cap
-    costs: np.ndarray  # (G,)
+    costs: np.ndarray  # (G,) mean cost per period
     best: tuple[int, int, int]
     best_cost: float
     periods: int
     warmup: int
     trajectories: int
+    standard_errors: np.ndarray  # (G,) of each mean over the trajectories (0 for an exact grid)
 
     def ranked(self, n: int = 10) -> list[tuple[tuple[int, int, int], float]]:
         order = np.argsort(self.costs, kind="stable")[:n]
         return [(tuple(int(v) for v in self.parameters[i]), float(self.costs[i])) for i in order]
+
+
+def _cdi_path_costs(system: DualSourcing, params: torch.Tensor, demand: torch.Tensor, warmup: int,
+                    initial_inventory: Optional[int], use_numpy: Optional[bool] = None) -> torch.Tensor:
+    """Cost per period of each CDI point ``params`` (G, 3) on each demand path ``demand`` (T, M), integer
+    tensors: ``(G, M)`` float64, averaged over periods ``warmup .. T-1``.
+
+    The same policy and dynamics as :class:`~neuralcontrol.CappedDualIndexPolicy` in
+    :func:`neuralcontrol.rollout`, written for speed, since a period's work is a few operations on small
+    arrays and their fixed cost dominates: everything is an integer, so the recursion runs in integers,
+    in place on a few ``(G, M)`` buffers (the pipelines rotate their buffers, nothing is copied), and the
+    period costs are kept as running integer sums of the stock above and below zero and of the orders,
+    weighted by ``h``, ``b``, ``c_r``, ``c_e`` once at the end (exact). On the CPU it runs on numpy arrays
+    (``use_numpy``, default: on the CPU): numpy's call overhead on small arrays is about half torch's."""
+    T, (G, M), l_r, l_e = demand.shape[0], (params.shape[0], demand.shape[1]), system.l_r, system.l_e
+    cpu = demand.device.type == "cpu" if use_numpy is None else use_numpy
+    if cpu:
+        xp, D, params = np, demand.numpy(), params.numpy()
+        zeros = lambda dtype=D.dtype: np.zeros((G, M), dtype=dtype)  # noqa: E731
+        zero, int64 = 0, np.int64
+    else:
+        xp, D = torch, demand
+        zeros = lambda dtype=D.dtype: torch.zeros(G, M, dtype=dtype, device=D.device)  # noqa: E731
+        zero, int64 = torch.zeros((), dtype=D.dtype, device=D.device), torch.int64
+    s_e, s_r, cap = (params[:, i : i + 1] + zeros() for i in range(3))  # (G, M) each, contiguous
+    I = s_e.copy() if cpu else s_e.clone()
+    if initial_inventory is not None:
+        I[...] = initial_inventory
+    regular = [zeros() for _ in range(l_r)]  # q^r_{k-l_r}, ..., q^r_{k-1}
+    expedited = [zeros() for _ in range(l_e)]
+    up_e, gap, scratch = zeros(), zeros(), zeros()
+    held, stock, ordered_r, ordered_e = (zeros(int64) for _ in range(4))  # sums over periods warmup .. T-1
+    for k in range(T):
+        # IP^e = I + the regular orders due within l_e periods + the expedited pipeline; IP^r adds the rest
+        ip_e = I + regular[0]
+        for q in regular[1 : l_e + 1] + expedited:
+            ip_e += q
+        xp.maximum(ip_e, s_e, out=up_e)  # IP^e + q^e
+        xp.subtract(s_r, ip_e, out=gap)
+        for q in regular[l_e + 1 :]:
+            gap -= q
+        arriving = regular.pop(0)
+        I += arriving
+        q_r = xp.clip(gap, zero, cap, out=arriving)  # min(max(0, S_r - IP^r), cap), in the freed buffer
+        regular.append(q_r)
+        if l_e == 0:  # the expedited order arrives at once
+            q_e = xp.subtract(up_e, ip_e, out=scratch)
+            I += q_e
+        else:
+            q_e = expedited.pop(0)
+            I += q_e
+            xp.subtract(up_e, ip_e, out=q_e)
+            expedited.append(q_e)
+        I -= D[k]
+        if k >= warmup:
+            stock += I
+            held += xp.maximum(I, zero, out=gap)
+            ordered_r += q_r
+            ordered_e += q_e
+    total = (system.h * held + system.b * (held - stock) + system.c_r * ordered_r + system.c_e * ordered_e)
+    total = torch.from_numpy(total) if cpu else total
+    return total.to(torch.float64) / (T - warmup)
 
 
 def cdi_grid_search(
@@ -184,33 +253,37 @@ def cdi_grid_search(
     Common random numbers make the comparison between grid points far less noisy than independent
     draws (the differences, not the levels, decide the ranking). Costs are averaged over periods
     ``warmup .. periods-1``, so the start-up transient from ``initial_inventory`` (default: ``S_e``
-    of each point) does not bias the ranking. Rollouts run ``chunk`` grid points at a time.
+    of each point) does not bias the ranking. Each point's standard error is that of its mean over the
+    trajectories (the spread of a difference between two points is smaller: the paths are shared).
+    Rollouts run ``chunk`` grid points at a time.
     """
+    if not isinstance(system, DualSourcing):
+        raise ValueError(f"system must be a DualSourcing, got {type(system).__name__}")
     periods = check_positive_int(periods, "periods")
     warmup = check_nonnegative_int(warmup, "warmup")
     if warmup >= periods:
         raise ValueError(f"warmup ({warmup}) must be smaller than periods ({periods})")
     trajectories = check_positive_int(trajectories, "trajectories")
     chunk = check_positive_int(chunk, "chunk")
+    if initial_inventory is not None and (isinstance(initial_inventory, bool) or not isinstance(initial_inventory, Integral)):
+        raise ValueError(f"initial_inventory must be an integer or None, got {initial_inventory!r}")
     device = check_device(device)
     grid = _cdi_grid(expedited_levels, regular_levels, regular_caps)
     generator = torch.Generator().manual_seed(seed)
-    D = demand.sample((periods, trajectories, 1), generator=generator, dtype=torch.float64).to(device)
-    costs = np.empty(len(grid))
-    for start in range(0, len(grid), chunk):
-        block = torch.as_tensor(grid[start : start + chunk], dtype=torch.float64, device=device)
-        params = block.repeat_interleave(trajectories, dim=0)  # (G*M, 3): each point on every path
-        w = D.repeat(1, len(block), 1)
-        I0 = params[:, :1] if initial_inventory is None else torch.full_like(params[:, :1], float(initial_inventory))
-        x0 = torch.cat([I0, torch.zeros(len(params), system.n_states - 1, dtype=torch.float64, device=device)], dim=1)
-        policy = CappedDualIndexPolicy(system, params[:, :1], params[:, 1:2], params[:, 2:3])
-        with torch.no_grad():
-            x, u = rollout(system, x0, periods, controller=policy, w=w)
-            per_path = average_cost_per_period(system, x[warmup:], u[warmup:])
-        costs[start : start + len(block)] = per_path.reshape(len(block), trajectories).mean(dim=1).cpu().numpy()
+    D = demand.sample((periods, trajectories, 1), generator=generator, dtype=torch.float64)[..., 0]
+    # int32 holds every inventory and order unless the horizon's total demand or the levels come near 2^31
+    reach = (periods + 1) * demand.max + 2 * int(grid.max()) + abs(initial_inventory or 0)
+    dtype = torch.int32 if reach < 2**31 - 1 else torch.int64
+    D = D.to(dtype=dtype, device=device)
+    per_path = torch.cat([_cdi_path_costs(system, torch.as_tensor(grid[start : start + chunk], dtype=dtype,
+                                                                  device=device), D, warmup, initial_inventory)
+                          for start in range(0, len(grid), chunk)]).cpu()
+    costs = per_path.mean(dim=1).numpy()
+    errors = (per_path.std(dim=1) / trajectories**0.5).numpy() if trajectories > 1 else np.full(len(grid), np.nan)
     best = int(np.argmin(costs))
     return CDIGridResult(parameters=grid, costs=costs, best=tuple(int(v) for v in grid[best]),
-                         best_cost=float(costs[best]), periods=periods, warmup=warmup, trajectories=trajectories)
+                         best_cost=float(costs[best]), periods=periods, warmup=warmup, trajectories=trajectories,
+                         standard_errors=errors)
 
 
 def cdi_exact_grid(system: DualSourcing, demand: DiscreteDemand, expedited_levels: Sequence[int],
@@ -224,7 +297,8 @@ def cdi_exact_grid(system: DualSourcing, demand: DiscreteDemand, expedited_level
                                       initial_inventory=int(s_e)).average_cost for s_e, s_r, cap in grid])
     best = int(np.argmin(costs))
     return CDIGridResult(parameters=grid, costs=costs, best=tuple(int(v) for v in grid[best]),
-                         best_cost=float(costs[best]), periods=0, warmup=0, trajectories=0)
+                         best_cost=float(costs[best]), periods=0, warmup=0, trajectories=0,
+                         standard_errors=np.zeros(len(grid)))
 
 
 def simulate_policy(system, policy, demands: torch.Tensor, x0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

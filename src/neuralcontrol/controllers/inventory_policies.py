@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Optional
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -62,6 +63,16 @@ class CappedDualIndexPolicy:
         q_e = torch.relu(self.s_e - ip_e)
         q_r = torch.minimum(torch.relu(self.s_r - ip_r), torch.as_tensor(self.cap, dtype=x.dtype, device=x.device))
         return torch.cat([q_r, q_e], dim=1)
+
+    def state_orders(self, inventory: np.ndarray, regular: np.ndarray, expedited: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The same orders ``(q^r, q^e)`` on numpy arrays of full states, the policy signature of the exact
+        MDP (:func:`neuralcontrol.evaluate_policy`): ``inventory`` (S,), ``regular`` (S, l_r), ``expedited``
+        (S, l_e). For whole-number parameters; no torch call, so an exact evaluation spends no time on
+        small tensors."""
+        l_e = self.system.l_e
+        ip_e = inventory + regular[:, : l_e + 1].sum(axis=1) + expedited.sum(axis=1)
+        ip_r = inventory + regular.sum(axis=1) + expedited.sum(axis=1)
+        return np.minimum(np.maximum(self.s_r - ip_r, 0), self.cap), np.maximum(self.s_e - ip_e, 0)
 
 
 class InitialInventory(nn.Module):
