@@ -33,6 +33,20 @@ def test_paper_instance(paper):
     assert abs(wider.average_cost - res.average_cost) < 1e-9  # both within tol/2 of the same g*
 
 
+def test_plain_relative_value_iteration_by_default_damped_when_it_stalls(paper):
+    mdp, res = paper
+    damped = solve_average_cost(mdp, aperiodicity=0.5)
+    # undamped it needs well under half the iterations of tau = 0.5 on this aperiodic chain (37 against 98)
+    assert res.aperiodicity == 1.0 and res.iterations < damped.iterations / 2
+    # both bracket the same g* and pick policies of the same exact cost (rounding only)
+    assert max(res.lower_bound, damped.lower_bound) <= min(res.upper_bound, damped.upper_bound)
+    assert abs(res.policy_cost - damped.policy_cost) < 1e-12
+    # an unreachable tol makes the span stall at rounding level: the iteration switches to tau = 0.5
+    stalled = solve_average_cost(mdp, tol=1e-300, max_iter=450)
+    assert not stalled.converged and stalled.aperiodicity == 0.5
+    assert solve_average_cost(mdp, tol=1e-300, max_iter=450, aperiodicity=1.0).aperiodicity == 1.0  # as given
+
+
 def test_evaluate_policy_of_dp_policy_equals_optimum(paper):
     mdp, res = paper
     ev = evaluate_policy(mdp, res.policy)

@@ -215,6 +215,7 @@ class DPResult:
     boundary_mass: float
     relative_values: np.ndarray
     order_cap_mass: float = 0.0
+    aperiodicity: float = 1.0  # the tau the iteration ended with
 
 
 @dataclass(frozen=True, eq=False)
@@ -290,11 +291,11 @@ def _limit_distribution(P: sp.csr_matrix, start: int) -> tuple[np.ndarray, int]:
     distribution (n,) and the number of closed classes reached."""
     n = P.shape[0]
     reach = np.sort(breadth_first_order(P, start, directed=True, return_predecessors=False))
-    sub = P[reach][:, reach].tocsr()
+    sub = P if reach.size == n else P[reach][:, reach].tocsr()  # evaluate_policy's states are all reachable
     n_comp, label = connected_components(sub, directed=True, connection="strong")
-    coo = sub.tocoo()
+    row, col = np.repeat(np.arange(sub.shape[0]), np.diff(sub.indptr)), sub.indices  # the entries, as COO has them
     is_open = np.zeros(n_comp, dtype=bool)
-    is_open[label[coo.row[label[coo.row] != label[coo.col]]]] = True
+    is_open[label[row[label[row] != label[col]]]] = True
     closed = np.flatnonzero(~is_open)
     s0 = int(np.searchsorted(reach, start))
     if closed.size == 1:
@@ -307,12 +308,19 @@ def _limit_distribution(P: sp.csr_matrix, start: int) -> tuple[np.ndarray, int]:
     pi = np.zeros(n)
     for c, w in zip(closed, weights):
         members = np.flatnonzero(label == c)
-        if members.size == 1:
+        m = members.size
+        if m == 1:
             local = np.ones(1)
-        else:  # pi (P_C - I) = 0 with the last equation replaced by sum(pi) = 1
-            A = sp.vstack([(sub[members][:, members].T - sp.identity(members.size))[:-1],
-                           sp.csr_matrix(np.ones((1, members.size)))]).tocsc()
-            local = spla.spsolve(A, np.r_[np.zeros(members.size - 1), 1.0])
+        else:  # pi (P_C - I) = 0 with the last equation replaced by sum(pi) = 1, built from P's entries at once
+            index = np.cumsum(label == c) - 1  # a member's place in the class
+            inside = (label[row] == c) & (label[col] == c)
+            i, j, value = index[col[inside]], index[row[inside]], sub.data[inside]  # transposed
+            keep = i < m - 1
+            diagonal = np.arange(m - 1)
+            A = sp.csc_matrix((np.r_[value[keep], -np.ones(m - 1), np.ones(m)],
+                               (np.r_[i[keep], diagonal, np.full(m, m - 1)], np.r_[j[keep], diagonal, np.arange(m)])),
+                              shape=(m, m))
+            local = spla.spsolve(A, np.r_[np.zeros(m - 1), 1.0])
         pi[reach[members]] += w * local
     return pi, int(closed.size)
 
@@ -327,19 +335,27 @@ def _check_residual(pi: np.ndarray, P: sp.csr_matrix, tol: float) -> None:
 _BINDING_MASS = 1e-9
 
 
+#: Undamped relative value iteration falls back to ``aperiodicity = 0.5`` when its span has not halved in this
+#: many iterations: it converges geometrically when it converges at all, and cycles on a periodic chain.
+_STALL_ITERATIONS = 100
+
+
 def solve_average_cost(mdp: DualSourcingMDP, *, tol: float = 1e-9, max_iter: int = 100_000,
-                       aperiodicity: float = 0.5, max_states: int = 1_000_000) -> DPResult:
+                       aperiodicity: float | None = None, max_states: int = 1_000_000) -> DPResult:
     """Relative value iteration for ``g*`` on the reduced state ``(x, r, e)`` (module docstring).
 
-    Iterates ``V <- V + tau (TV - V)``, renormalised to ``V(x=0, empty) = 0``: the aperiodicity transform
-    ``P_tau = tau P + (1 - tau) I`` (``tau = aperiodicity``) keeps the iteration convergent for periodic
-    chains without changing ``g*``. Stops when ``span(TV - V) < tol``; then ``min(TV - V) <= g* <=
-    max(TV - V)`` (Odoni bounds for the undamped T). ``average_cost`` is their midpoint. The reduced state
-    count ``(nx) (max_order+1)^(l_r-1+max(l_e-1,0))`` must not exceed ``max_states``.
+    Iterates ``V <- V + tau (TV - V)``, renormalised to ``V(x=0, empty) = 0``. ``tau = aperiodicity``; by
+    default ``tau = 1`` (plain relative value iteration, about 40 iterations on the paper's instance), switching
+    to ``tau = 0.5`` if the span stalls: the aperiodicity transform ``P_tau = tau P + (1 - tau) I`` keeps the
+    iteration convergent for periodic chains without changing ``g*``. Stops when ``span(TV - V) < tol``; then
+    ``min(TV - V) <= g* <= max(TV - V)`` (Odoni bounds for the undamped T, whatever ``tau``). ``average_cost`` is
+    their midpoint. The reduced state count ``(nx) (max_order+1)^(l_r-1+max(l_e-1,0))`` must not exceed
+    ``max_states``.
     """
     tol = check_nonnegative(tol, "tol")
     max_iter = check_positive_int(max_iter, "max_iter")
-    tau = check_nonnegative(aperiodicity, "aperiodicity")
+    adaptive = aperiodicity is None
+    tau = 1.0 if adaptive else check_nonnegative(aperiodicity, "aperiodicity")
     if not 0 < tau <= 1:
         raise ValueError(f"aperiodicity must lie in (0, 1], got {aperiodicity!r}")
     max_states = check_positive_int(max_states, "max_states")
@@ -353,11 +369,16 @@ def solve_average_cost(mdp: DualSourcingMDP, *, tol: float = 1e-9, max_iter: int
     T = _bellman(mdp, lay)
     ref = -mdp.inventory_min * lay.npipe      # x = 0, empty pipelines
     V = np.zeros((lay.nx, lay.npipe))
+    checkpoint = float("inf")  # the span _STALL_ITERATIONS iterations ago
     for iteration in range(1, max_iter + 1):
         diff = T(V) - V
         lower, upper = float(diff.min()), float(diff.max())
         if upper - lower < tol:
             break
+        if adaptive and iteration % _STALL_ITERATIONS == 0:
+            if tau == 1.0 and upper - lower > checkpoint / 2:
+                tau = 0.5
+            checkpoint = upper - lower
         V = V + tau * diff
         V -= V.flat[ref]
     _, q_r, q_e, zc = T(V, greedy=True)
@@ -386,7 +407,7 @@ def solve_average_cost(mdp: DualSourcingMDP, *, tol: float = 1e-9, max_iter: int
                     span=upper - lower, iterations=iteration, converged=upper - lower < tol,
                     wall_time=time.perf_counter() - t0, n_states=n_states,
                     policy=DualSourcingPolicy(mdp, q_r, q_e), policy_cost=float(pi @ cost.ravel()),
-                    boundary_mass=boundary_mass, relative_values=V, order_cap_mass=at_cap)
+                    boundary_mass=boundary_mass, relative_values=V, order_cap_mass=at_cap, aperiodicity=tau)
 
 
 def _orders(policy: PolicyFn, I, R, E, max_order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -405,7 +426,8 @@ def _orders(policy: PolicyFn, I, R, E, max_order: int) -> tuple[np.ndarray, np.n
             q = np.broadcast_to(q, I.shape)
         except ValueError:
             raise ValueError(f"policy returned {name} of shape {q.shape}, expected {I.shape}") from None
-        if not np.issubdtype(q.dtype, np.number) or not np.all(np.isfinite(q)) or np.any(q != np.round(q)):
+        if q.dtype.kind not in "iu" and (not np.issubdtype(q.dtype, np.number) or not np.all(np.isfinite(q))
+                                         or np.any(q != np.round(q))):  # integer arrays are whole already
             raise ValueError(f"policy returned non-integer {name}; round it inside the policy")
         if q.size and (q.min() < 0 or q.max() > max_order):
             raise ValueError(f"policy returned {name} outside 0..max_order={max_order}")
@@ -457,29 +479,34 @@ def evaluate_policy(mdp: DualSourcingMDP, policy: PolicyFn, *, initial_inventory
         return (I - i_lo) * radix + pipe(R, E)
 
     I, R, E = np.array([I0]), start[0][None, :], start[1][None, :]
-    known = key(I, R, E)
-    parts = []                              # per BFS layer: states, next keys, costs, clip probability
+    keys = key(I, R, E)                     # of this layer's states
+    known = keys                            # sorted keys of every state found so far
+    layers = []                             # per BFS layer: states, keys, orders, arrivals, next keys
     while I.size:
         q_r, q_e = _orders(policy, I, R, E, m)
-        I_next = (I + R[:, 0] + (E[:, 0] if l_e else q_e))[:, None] - support        # (F, nd), unclipped
         R2 = np.column_stack([R[:, 1:], q_r])
         E2 = np.column_stack([E[:, 1:], q_e]) if l_e else E
-        arrive = (R2[:, 0] + (E2[:, 0] if l_e else 0))[:, None]
-        x_next = I_next + arrive
-        clip = ((x_next < lo) | (x_next > hi)) @ pmf
-        loss = mdp.holding_cost * np.maximum(I_next, 0) + mdp.shortage_cost * np.maximum(-I_next, 0)
-        cost = mdp.regular_order_cost * q_r + mdp.expedited_order_cost * q_e + loss @ pmf
-        nkeys = (np.clip(x_next, lo, hi) - arrive - i_lo) * radix + pipe(R2, E2)[:, None]
-        parts.append((I, R, E, nkeys, cost, clip))
-        new = np.setdiff1d(nkeys, known)
-        known = np.union1d(known, new)
+        arrive = R2[:, 0] + (E2[:, 0] if l_e else 0)
+        x_next = (I + R[:, 0] + (E[:, 0] if l_e else q_e) + arrive)[:, None] - support    # (F, nd), unclipped
+        nkeys = (np.clip(x_next, lo, hi) - arrive[:, None] - i_lo) * radix + pipe(R2, E2)[:, None]
+        layers.append((I, R, E, keys, q_r, q_e, arrive, nkeys))
+        candidates = np.unique(nkeys)
+        at = np.searchsorted(known, candidates)
+        new = known[np.minimum(at, known.size - 1)] != candidates
+        keys = candidates[new]
+        known = np.insert(known, at[new], keys)  # stays sorted
         if known.size > max_states:
             raise ValueError(f"more than max_states={max_states} states are reachable under this policy")
-        I = new // radix + i_lo
-        digits = np.array(np.unravel_index(new % radix, (nq,) * (l_r + l_e)), np.int64).reshape(l_r + l_e, -1)
+        I = keys // radix + i_lo
+        digits = np.array(np.unravel_index(keys % radix, (nq,) * (l_r + l_e)), np.int64).reshape(l_r + l_e, -1)
         R, E = digits[:l_r].T, digits[l_r:].T
-    I, R, E, nkeys, cost, clip = (np.concatenate(a) for a in zip(*parts))
-    keys = key(I, R, E)
+    # the period's cost and clipping, for every state at once
+    I, R, E, keys, q_r, q_e, arrive, nkeys = (np.concatenate(a) for a in zip(*layers))
+    I_next = (I + R[:, 0] + (E[:, 0] if l_e else q_e))[:, None] - support            # (S, nd), unclipped
+    x_next = I_next + arrive[:, None]
+    clip = ((x_next < lo) | (x_next > hi)) @ pmf
+    loss = mdp.holding_cost * np.maximum(I_next, 0) + mdp.shortage_cost * np.maximum(-I_next, 0)
+    cost = mdp.regular_order_cost * q_r + mdp.expedited_order_cost * q_e + loss @ pmf
     order = np.argsort(keys)
     cols = order[np.searchsorted(keys, nkeys, sorter=order)]
     n = I.size
