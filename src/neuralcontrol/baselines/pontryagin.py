@@ -65,38 +65,40 @@ def beverton_holt_sweep(
     tol = check_positive(tol, "tol")
     max_iter = check_positive_int(max_iter, "max_iter")
 
-    dtype = torch.float64
-    discount = gamma ** torch.arange(T, dtype=dtype)
+    # The sweep is a scalar recursion: on Python floats each step costs tens of nanoseconds, where a torch
+    # call on a 0-d tensor costs microseconds. The system's own recruitment map takes floats as it takes tensors.
+    g, dg = system.recruitment, system.recruitment_derivative
+    discount = [gamma**k for k in range(T)]
 
-    def forward(u: torch.Tensor) -> torch.Tensor:
-        x = torch.empty(T + 1, dtype=dtype)
-        x[0] = x0
+    def forward(u: list[float]) -> list[float]:
+        x = [x0]
         for k in range(T):
-            x[k + 1] = system.step(x[k], u[k], k)
+            x.append(g(x[k]) * (1 - u[k]))
         return x
 
-    def backward(x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        lam = torch.zeros(T, dtype=dtype)  # lambda_{T-1} = 0: x_T carries no value
+    def backward(x: list[float], u: list[float]) -> list[float]:
+        lam = [0.0] * T  # lambda_{T-1} = 0: x_T carries no value
         for k in range(T - 1, 0, -1):
-            dg = system.recruitment_derivative(x[k])
-            lam[k - 1] = lam[k] * dg * (1 - u[k]) - discount[k] * u[k] * dg
+            slope = dg(x[k])
+            lam[k - 1] = lam[k] * slope * (1 - u[k]) - discount[k] * u[k] * slope
         return lam
 
-    u = torch.zeros(T, dtype=dtype)
+    u = [0.0] * T
     update, previous = float("inf"), float("inf")
     for iteration in range(1, max_iter + 1):
         x = forward(u)
         lam = backward(x, u)
-        u_new = torch.clamp((discount + lam) * system.recruitment(x[:T]) / (2 * c), 0.0, 1.0)
-        update = float((u_new - u).abs().max())
+        u_new = [min(max((d + l) * g(xk) / (2 * c), 0.0), 1.0) for d, l, xk in zip(discount, lam, x)]
+        update = max(abs(a - b) for a, b in zip(u_new, u))
         if update < tol:
             break
         if update > previous:  # the plain sweep can oscillate when c is small: damp it further
             relaxation = max(relaxation / 2, 1e-3)
         previous = update
-        u = (1 - relaxation) * u + relaxation * u_new
+        u = [(1 - relaxation) * a + relaxation * b for a, b in zip(u, u_new)]
     x = forward(u)
     lam = backward(x, u)  # the returned x, lambda belong to the returned u
+    u, x, lam = (torch.tensor(v, dtype=torch.float64) for v in (u, x, lam))
     J = harvest_benefit(system, gamma, c)(x.reshape(T + 1, 1, 1), u.reshape(T, 1, 1))
     return SweepResult(u=u, x=x, lam=lam, J=float(J), iterations=iteration,
                        converged=update < tol, max_update=update)
