@@ -11,7 +11,7 @@ JOBS   ?= 2
 # pytest-xdist: each notebook in one worker (its cells in order, one kernel), in the order book/conftest.py sets
 XDIST  := -n $(JOBS) --dist loadfile --no-loadscope-reorder
 
-.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce studies clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto benchmark-studies
+.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce studies clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto benchmark-studies benchmark-plain
 
 setup: $(STAMP)
 
@@ -71,7 +71,7 @@ clean:
 	rm -rf _build
 
 # On demand, not in CI: every benchmark, then benchmarks/summary.json, which the book's performance page shows.
-bench: benchmark-predator-prey benchmark-inventory benchmark-kuramoto benchmark-studies
+bench: benchmark-predator-prey benchmark-inventory benchmark-kuramoto benchmark-studies benchmark-plain
 	$(PY) benchmarks/collect.py
 
 # On demand, not in CI: idinn against neuralcontrol on the paper's inventory instances
@@ -90,3 +90,8 @@ benchmark-kuramoto: setup
 # On demand, not in CI: the seed-study engine with 1 and with 2 local Dask workers (speed-up), one study.
 benchmark-studies: setup
 	bash benchmarks/studies/run.sh
+
+# On demand, not in CI: the baselines (CDI search and exact costs, the Pontryagin sweep, the §4 system, value
+# iteration) against the plain numpy/scipy solutions a reader would write (benchmarks/plain/anchors.py).
+benchmark-plain: setup
+	bash benchmarks/plain/run.sh
