@@ -84,7 +84,12 @@ def test_launch_buttons_and_requirements_for_binder_and_colab():
     # Binder and Colab install requirements.txt alone, so it must install the package too (so does `make setup`).
     lines = [l.strip() for l in (ROOT / "requirements.txt").read_text().splitlines()]
     assert "-e ." in lines
-    assert "-r ../requirements.txt" in (ROOT / ".binder" / "requirements.txt").read_text()
+    binder = (ROOT / ".binder" / "requirements.txt").read_text().splitlines()
+    assert "-r ../requirements.txt" in binder
+    # ... with the CPU build of the same torch, from PyTorch's CPU index (PyPI's Linux wheel is the CUDA build)
+    pinned = next(l for l in lines if l.startswith("torch=="))
+    assert f"{pinned}+cpu" in binder and "--extra-index-url https://download.pytorch.org/whl/cpu" in binder
+    assert '".binder/requirements.txt"' in colab_setup.SOURCE  # Colab's cell installs the same file
 
 
 def test_reproduce_compares_with_the_committed_results(tmp_path, monkeypatch):

@@ -2,7 +2,8 @@
 
 Colab opens a notebook on its own, without the repository's data, results folder or package. This cell (tagged
 ``remove-cell``, so the book does not show it; it does nothing anywhere but Colab) clones the repository,
-installs ``requirements.txt`` (which installs the package too) and continues in ``book/`` as the notebook expects.
+installs ``.binder/requirements.txt`` (``requirements.txt`` with the CPU build of the pinned torch; it installs the
+package too) and continues in ``book/`` as the notebook expects.
 The editable install is not on ``sys.path`` until the runtime restarts, so the cell adds ``src/`` itself.
 
     python tools/colab_setup.py             # insert or refresh the cell in every notebook of _toc.yml
@@ -23,11 +24,11 @@ from run_notebooks import toc_notebooks  # noqa: E402
 REPOSITORY = "https://github.com/neuralcontrol/neuralcontrol.git"  # as _config.yml's repository.url
 TAG = "colab-setup"
 SOURCE = f'''\
-# On Google Colab only: fetch the repository and install requirements.txt, then run from its book/ folder.
+# On Google Colab only: fetch the repository and install it (CPU torch), then run from its book/ folder.
 import os, subprocess, sys
 if "google.colab" in sys.modules and not os.path.isdir("/content/neuralcontrol"):
     subprocess.run(["git", "clone", "--depth=1", "{REPOSITORY}", "/content/neuralcontrol"], check=True)
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "-r", "requirements.txt"],
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "-r", ".binder/requirements.txt"],
                    cwd="/content/neuralcontrol", check=True)
 if "google.colab" in sys.modules:
     sys.path.insert(0, "/content/neuralcontrol/src")
