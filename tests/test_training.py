@@ -209,3 +209,31 @@ def test_smallest_lr_brackets_then_bisects_a_monotone_threshold():
         nc.smallest_lr(reaches, 1.0)
     with pytest.raises(ValueError, match="start"):
         nc.smallest_lr(reaches, -1.0)
+
+
+def _dual_sourcing_gradients():
+    torch.manual_seed(0)
+    system = nc.DualSourcing()
+    nnc = nc.NNC(2, n_states=3, closed_loop=True, hidden=(16, 8), activation=torch.nn.CELU,
+                 output=nc.BoundedInteger(8), state_scale=10.0)
+    init = nc.InitialInventory(3, value=6)
+    w = nc.DiscreteDemand.uniform(0, 4).sample((60, 16, 1), generator=torch.Generator().manual_seed(1))
+    x, u = nc.rollout(system, init(16), 60, controller=nnc, w=w)
+    loss = nc.average_cost_per_period(system, x, u).mean()
+    return loss, torch.autograd.grad(loss, list(nnc.parameters()) + list(init.parameters()))
+
+
+def test_flushed_subnormals_flushes_inside_the_block_only_and_keeps_normal_gradients():
+    if not torch.set_flush_denormal(False):
+        pytest.skip("this CPU cannot flush subnormals")
+    tiny = torch.tensor([1e-39])  # subnormal in float32
+    with nc.flushed_subnormals():
+        assert (tiny * 1.0).item() == 0.0
+        with nc.flushed_subnormals():  # nested: the inner block leaves the outer one's mode alone
+            pass
+        assert (tiny * 1.0).item() == 0.0
+        loss_f, grads_f = _dual_sourcing_gradients()
+    assert (tiny * 1.0).item() != 0.0  # restored
+    loss, grads = _dual_sourcing_gradients()
+    # a closed loop whose values are all normal trains on the same numbers, to the bit
+    assert torch.equal(loss, loss_f) and all(torch.equal(g, g_f) for g, g_f in zip(grads, grads_f))

@@ -8,13 +8,15 @@ best recorded loss. It is kept as a deep copy (cloned tensors), never as a refer
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import os
 import random
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Optional
+from typing import Callable, Iterable, Iterator, Optional
 
 import numpy as np
 import torch
@@ -27,7 +29,7 @@ from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
 
 __all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device", "load_checkpoint",
-           "smallest_lr"]
+           "smallest_lr", "flushed_subnormals"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -43,6 +45,26 @@ def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed)
     torch.manual_seed(seed)
+
+
+@contextlib.contextmanager
+def flushed_subnormals() -> Iterator[None]:
+    """Flush subnormal floats to zero (x86 FTZ/DAZ) inside the block, then restore the mode.
+
+    CPUs take a slow path for every subnormal operand, and saturating activations make them: the backward of
+    CELU, ELU or a sigmoid multiplies by ``exp(z)``, subnormal in float32 for ``-104 < z < -87``, which a deep
+    closed-loop network over a long horizon reaches (the dual-sourcing NNC over 1000 periods), and the matrix
+    products that take those values then run many times slower. Flushing changes only values below ``1.2e-38``
+    (float32). It is a per-thread mode; where the CPU cannot flush, the block runs unchanged.
+    """
+    already = sys.float_info.min * 0.5 == 0.0  # Python's floats run under the same mode: is it on already?
+    if not already:
+        torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        if not already:
+            torch.set_flush_denormal(False)
 
 
 def _rng_state() -> dict:
