@@ -206,8 +206,8 @@ def bench_dual_nnc(quick: bool) -> dict:
     init = nc.InitialInventory(3, value=6)
     opt = torch.optim.RMSprop(list(nnc.parameters()) + list(init.parameters()), lr=3e-3)
     times, costs = [], []
-    for _ in range(epochs):
-        t0 = time.perf_counter()
+
+    def epoch() -> float:
         opt.zero_grad()
         w = demand.sample((periods, batch, 1))
         # Subnormals flushed: the CELU backward makes them over the long closed loop, and each one sends
@@ -217,9 +217,21 @@ def bench_dual_nnc(quick: bool) -> dict:
             loss = nc.average_cost_per_period(SYSTEM, x, u).mean()
             loss.backward()
         opt.step()
+        return float(loss.detach())
+
+    for _ in range(epochs):
+        t0 = time.perf_counter()
+        costs.append(epoch())
         times.append(time.perf_counter() - t0)
-        costs.append(float(loss.detach()))
+    from torch.profiler import ProfilerActivity, profile  # where an epoch's time goes, after the timed ones
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        epoch()
+    events = [e for e in prof.key_averages() if e.key.startswith("aten::")]
+    total = sum(e.self_cpu_time_total for e in events)
+    top = sorted(events, key=lambda e: -e.self_cpu_time_total)[:8]
     return {
+        "profile": [{"op": e.key, "share": e.self_cpu_time_total / total, "calls_per_period": e.count / periods}
+                    for e in top],
         "call": "epoch = rollout(DualSourcing(), InitialInventory(3, value=6)(500), 1000, NNC(2, n_states=3, "
                 "closed_loop=True, hidden=(128, 64, 32, 16, 8, 4, 2), CELU, BoundedInteger(8), state_scale=10), "
                 "w=uniform(0,4)); average_cost_per_period(...).mean().backward(), all under nc.flushed_subnormals(); "
