@@ -44,6 +44,51 @@ def test_sparse_coupling_and_its_backward_match_the_dense_formula():
     assert torch.allclose(Jv, grad_dense, atol=1e-13)
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (1, 6), (6, 1), (2, 2), (5, 7), (50, 50)])
+def test_open_lattice_sums_are_the_sparse_products(shape):
+    # The shifted additions follow a CSR row's order: with one or two rows (one phase, sin and cos of a batch
+    # of one) the CSR product's sums to the bit, and the dense product's to rounding for any batch.
+    g = Graph.lattice(*shape)
+    gen = torch.Generator().manual_seed(4)
+    for rows in (1, 2, 3, 4):
+        x = torch.randn(rows, g.n, generator=gen, dtype=torch.float64) * 10
+        sums = g.neighbour_sums(x)
+        assert torch.allclose(sums, x @ g.adjacency(), atol=1e-12)
+        if rows <= 2:
+            assert torch.equal(sums, (g.csr() @ x.T).T)
+    if min(shape) >= 3:  # a periodic lattice keeps the sparse product
+        torus = Graph.lattice(*shape, periodic=True)
+        assert torch.equal(torus.neighbour_sums(x), (torus.csr() @ x.T).T)
+
+
+def test_coupling_on_an_open_lattice_and_without_a_graph():
+    g = Graph.lattice(4, 6)
+    A = g.adjacency()
+    theta = torch.randn(2, g.n, dtype=torch.float64, requires_grad=True)
+    c = coupling(g, theta)
+    assert torch.allclose(c, dense_coupling(A, theta), atol=1e-14)
+    v = torch.randn(2, g.n, dtype=torch.float64)
+    grad, = torch.autograd.grad((c * v).sum(), theta)
+    grad_dense, = torch.autograd.grad((dense_coupling(A, theta) * v).sum(), theta)
+    assert torch.allclose(grad, grad_dense, atol=1e-13)
+    with torch.no_grad():  # the path without the autograd.Function computes the same values
+        assert torch.equal(coupling(g, theta), c.detach())
+
+
+def test_open_loop_nodec_evaluation_is_the_network():
+    # The open-loop call skips the identity time map; its values are the network's, at one time or many.
+    from neuralcontrol.sections.kuramoto import nodec_controller
+
+    model = nodec_controller()
+    t = torch.tensor(0.3, dtype=torch.float64)
+    x = torch.zeros(2, 5, dtype=torch.float64)
+    expected = model.output(model.net(t.reshape(1, 1))).expand(2, 1)
+    assert torch.equal(model(t, x), expected)
+    times = torch.linspace(0.0, 1.0, 4, dtype=torch.float64)
+    assert torch.equal(model(times), model.output(model.net(times[:, None])))
+    assert torch.equal(model(1), model(torch.tensor(1.0, dtype=torch.float64)))
+
+
 def test_lattice_edges_open_and_periodic():
     open_, torus = Graph.lattice(4, 5), Graph.lattice(4, 5, periodic=True)
     assert open_.n_edges == 4 * 4 + 3 * 5 and torus.n_edges == 2 * 20

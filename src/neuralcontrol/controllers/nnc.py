@@ -112,9 +112,13 @@ class NNC(nn.Module):
 
     def _open_loop(self, k) -> torch.Tensor:
         """``u`` at the steps or times ``k`` (a number or a 1-D tensor), ``(len(k), m)``."""
-        param = next(self.net.parameters())
-        k = torch.as_tensor(k, dtype=param.dtype, device=param.device).reshape(-1, 1)
-        return self.output(self.net((k - self.time_offset) / self.time_scale))
+        # A solver calls this at every evaluation of a NODEC's vector field, where a few small torch calls are
+        # the whole cost: the input layer gives the dtype, and the identity time map is skipped.
+        weight = self.net[0].weight
+        k = torch.as_tensor(k, dtype=weight.dtype, device=weight.device).reshape(-1, 1)
+        if self.time_offset != 0.0 or self.time_scale != 1.0:
+            k = (k - self.time_offset) / self.time_scale
+        return self.output(self.net(k))
 
     def trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
         """The control along a whole solution in one evaluation: times ``t`` ``(T,)`` and states ``x``

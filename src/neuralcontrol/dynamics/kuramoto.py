@@ -3,12 +3,13 @@
     dtheta_i/dt = omega_i + (K u_i / n) sum_j a_ij sin(theta_j - theta_i)        the paper's Eqs. (31), (32)
 
 The coupling ``c_i(theta) = sum_j a_ij sin(theta_j - theta_i)`` is computed as
-``cos(theta) * (A sin(theta)) - sin(theta) * (A cos(theta))`` with ``A`` a sparse CSR matrix, so memory and
-time are linear in the number of edges (``n = 10^4`` is cheap). Its vector-Jacobian product is written by
-hand (:class:`_Coupling`): the Jacobian ``J_ik = a_ik cos(theta_k - theta_i) - delta_ik sum_j a_ij
-cos(theta_j - theta_i)`` is symmetric, so ``J^T v = J v`` costs one more sparse product; autograd through an
-edge list (gather and ``index_add``) was 8x slower here. The same product is the right-hand side of the
-adjoint system of the adjoint-gradient method (:mod:`neuralcontrol.baselines.adjoint_gradient`).
+``cos(theta) * (A sin(theta)) - sin(theta) * (A cos(theta))`` with ``A`` a sparse CSR matrix (on an open
+lattice, shifted additions that give the same sums), so memory and time are linear in the number of edges
+(``n = 10^4`` is cheap). Its vector-Jacobian product is written by hand (:class:`_Coupling`): the Jacobian
+``J_ik = a_ik cos(theta_k - theta_i) - delta_ik sum_j a_ij cos(theta_j - theta_i)`` is symmetric, so
+``J^T v = J v`` costs one more sparse product; autograd through an edge list (gather and ``index_add``) was
+8x slower here. The same product is the right-hand side of the adjoint system of the adjoint-gradient method
+(:mod:`neuralcontrol.baselines.adjoint_gradient`).
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class Graph:
             raise ValueError("weights must be finite and >= 0")
         self.edges, self.weights = edges, w
         self._csr: dict = {}
+        self._open_lattice: Optional[tuple[int, int]] = None  # (rows, cols), set by lattice()
 
     @classmethod
     def from_adjacency(cls, adjacency) -> "Graph":
@@ -77,7 +79,10 @@ class Graph:
         left = index if periodic else index[:, :-1]
         up = index if periodic else index[:-1, :]
         edges = np.concatenate([np.stack([left.ravel(), right.ravel()], 1), np.stack([up.ravel(), down.ravel()], 1)])
-        return cls(rows * cols, edges)
+        graph = cls(rows * cols, edges)
+        if not periodic:
+            graph._open_lattice = (rows, cols)
+        return graph
 
     @classmethod
     def erdos_renyi(cls, n: int, p: float, generator: Optional[torch.Generator] = None) -> "Graph":
@@ -120,11 +125,32 @@ class Graph:
                 self._csr[key] = coo.to_sparse_csr().to(device)
         return self._csr[key]
 
+    def neighbour_sums(self, x: torch.Tensor) -> torch.Tensor:
+        """``A x`` for each row of ``x`` ``(k, n)``: ``sum_j a_ij x_j``, shape ``(k, n)``."""
+        if self._open_lattice is not None:
+            return _open_lattice_sums(x, *self._open_lattice)
+        return (self.csr(x.dtype, x.device) @ x.T).T
 
-def _products(A: torch.Tensor, *columns: torch.Tensor) -> list[torch.Tensor]:
-    """``[A x for x in columns]`` for a batch ``(batch, n)`` each, in one sparse product."""
+
+def _open_lattice_sums(x: torch.Tensor, rows: int, cols: int) -> torch.Tensor:
+    """``A x`` on an open lattice (unit weights) by four shifted additions, cheaper than the sparse product
+    where its per-call cost dominates (n = 2500: a sixth of a no-graph dopri5 solve). The additions follow a
+    CSR row's order, by column index (up, left, right, down), so the sums are the CSR product's to the bit
+    (except for a multiple of four rows of ``x``, which MKL's kernel sums in another order)."""
+    X = x.reshape(-1, rows, cols)
+    out = torch.zeros_like(X)
+    out[:, 1:].add_(X[:, :-1])
+    out[:, :, 1:].add_(X[:, :, :-1])
+    out[:, :, :-1].add_(X[:, :, 1:])
+    out[:, :-1].add_(X[:, 1:])
+    return out.reshape(x.shape)
+
+
+def _products(graph: Graph, *columns: torch.Tensor, sparse: bool = False) -> list[torch.Tensor]:
+    """``[A x for x in columns]`` for a batch ``(batch, n)`` each, in one product (``sparse``: the CSR product
+    on every graph)."""
     stacked = torch.cat(columns, 0)  # (k * batch, n)
-    out = (A @ stacked.T).T
+    out = (graph.csr(stacked.dtype, stacked.device) @ stacked.T).T if sparse else graph.neighbour_sums(stacked)
     return list(out.split(columns[0].shape[0], 0))
 
 
@@ -132,31 +158,38 @@ class _Coupling(torch.autograd.Function):
     """``c(theta)`` with a hand-written backward: ``J^T v = J v`` (the Jacobian is symmetric)."""
 
     @staticmethod
-    def forward(ctx, theta, A):
+    def forward(ctx, theta, graph):
         s, c = torch.sin(theta), torch.cos(theta)
-        As, Ac = _products(A, s, c)
+        As, Ac = _products(graph, s, c)
         ctx.save_for_backward(s, c, As, Ac)
-        ctx.A = A
+        ctx.graph = graph
         return c * As - s * Ac
 
     @staticmethod
     @torch.autograd.function.once_differentiable
     def backward(ctx, v):
         s, c, As, Ac = ctx.saved_tensors
-        Avc, Avs = _products(ctx.A, v * c, v * s)
+        Avc, Avs = _products(ctx.graph, v * c, v * s)
         return c * Avc + s * Avs - v * (c * Ac + s * As), None
 
 
 def coupling(graph: Graph, theta: torch.Tensor) -> torch.Tensor:
     """``c_i = sum_j a_ij sin(theta_j - theta_i)`` for ``theta`` ``(batch, n)``."""
-    return _Coupling.apply(theta, graph.csr(theta.dtype, theta.device))
+    if torch.is_grad_enabled() and theta.requires_grad:
+        return _Coupling.apply(theta, graph)
+    # Without a graph to record, the same products without the autograd.Function, whose set-up cost about
+    # as much as the products themselves (a measuring solve calls this hundreds of times).
+    s, c = torch.sin(theta), torch.cos(theta)
+    As, Ac = _products(graph, s, c)
+    return c * As - s * Ac
 
 
 def coupling_jvp(graph: Graph, theta: torch.Tensor, v: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """``(c(theta), J(theta) v)`` without autograd: the adjoint system's right-hand side needs both."""
-    A = graph.csr(theta.dtype, theta.device)
     s, c = torch.sin(theta), torch.cos(theta)
-    As, Ac, Avc, Avs = _products(A, s, c, v * c, v * s)
+    # The CSR product even on an open lattice: with a multiple of four columns MKL's kernel sums each row in
+    # another order than the shifted additions, and the adjoint-gradient method's recorded runs used it.
+    As, Ac, Avc, Avs = _products(graph, s, c, v * c, v * s, sparse=True)
     return c * As - s * Ac, c * Avc + s * Avs - v * (c * Ac + s * As)
 
 

@@ -110,7 +110,10 @@ def train_nodec(system: Kuramoto, theta0: torch.Tensor, T: float, model: NODEC, 
     orders, evaluations = [], [0]
 
     def loss_fn(model, epoch):
-        s = solve(system, model, theta0, t, method=method, options=options)
+        # The last epoch only measures (`reached` stops before its step), so its solve records no graph:
+        # after the step the control is large and that solve takes most of the evaluations.
+        with torch.set_grad_enabled(torch.is_grad_enabled() and epoch < epochs):
+            s = solve(system, model, theta0, t, method=method, options=options)
         evaluations[0] += s.evaluations
         theta_T = s.x[-1]
         orders.append(float(order_parameter(theta_T.detach())[0]))
