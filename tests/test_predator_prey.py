@@ -108,6 +108,47 @@ def test_bookkeeping_invariants_on_a_small_batch():
             assert torch.equal(pool[:2], pool[:2].round())  # positions stay on the fixed-point grid
 
 
+def test_per_replica_sizes_kept_by_the_step_equal_a_recount():
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=30, regrowth_time=5)
+    state = abm.init(3, seed=2)
+    for k in range(60):
+        removal = torch.tensor([k % 3, 0, 2]) if k % 2 else None
+        abm.step(state, removal, removal)
+        kept = state.counts()[:, :2]
+        for column, pool in enumerate((state.prey, state.predators)):
+            assert torch.equal(kept[:, column], torch.bincount(pool[REPLICA].long(), minlength=3))
+
+
+def test_a_single_realisation_runs_to_the_counts_of_its_states():
+    abm = nc.PredatorPreyABM(20, initial_prey=60, initial_predators=30)
+    a, b = abm.init(1, seed=3), abm.init(1, seed=3)
+    history = [b.counts()]
+    for _ in range(40):
+        abm.step(b)
+        history.append(b.counts())
+    assert torch.equal(abm.run(a, 40), torch.stack(history))
+
+
+@pytest.mark.parametrize("L", [1, 3, 20, 255, 1000])
+def test_wrapping_by_a_multiplication_equals_the_float_remainder(L):
+    abm = nc.PredatorPreyABM(L)
+    scale, extent = abm.position_scale, abm._extent
+    a = torch.arange(-scale, int(extent) + 2 * scale, dtype=torch.float64).float()  # every reachable position
+    wrapped = a.clone()
+    abm._wrap(wrapped)
+    assert torch.equal(wrapped, a.remainder(extent))
+
+
+def test_scratch_grids_refilled_when_their_stamps_run_out_give_the_same_run():
+    abm = nc.PredatorPreyABM(10, initial_prey=80, initial_predators=40)
+    reference = abm.run(abm.init(2, seed=5), 50)
+    state = abm.init(2, seed=5)
+    scratch = abm._scratch_for(state)
+    scratch.floor = torch.iinfo(torch.int32).min + 50  # the priorities' offsets run out within a step
+    scratch.stamp = 250  # and so do the marks' stamps
+    assert torch.equal(abm.run(state, 50), reference)
+
+
 def test_same_seed_same_run_and_select_keeps_a_replica():
     abm = nc.PredatorPreyABM(20, initial_prey=60, initial_predators=30)
     a, b = abm.init(2, seed=7), abm.init(2, seed=7)

@@ -52,6 +52,8 @@ __all__ = ["PredatorPreyABM", "ABMState", "reached_means", "j2_loss"]
 X, Y, HEADING, ENERGY, REPLICA = range(5)
 EXACT_FLOAT32 = 2**24  # every integer below this is exact in float32
 _NONE = torch.iinfo(torch.int32).max  # an empty cell in the priority scratch
+_INT32_MIN = torch.iinfo(torch.int32).min
+_TURN_OFFSET = 49  # the most a move turns left, so that heading + turn + _TURN_OFFSET >= 0
 
 
 def _check_rate(value, name: str) -> float:
@@ -80,16 +82,26 @@ class ABMState:
     rich: torch.Tensor
     regrow: torch.Tensor
     generator: torch.Generator = field(repr=False)
+    # (prey, predators, (replicas, 2) sizes): the per-replica pool sizes, valid while those very pools are
+    # the state's; the step keeps them up to date from its few deaths, births and meals
+    _sizes: Optional[tuple] = field(default=None, repr=False, compare=False)
+
+    def sizes(self) -> torch.Tensor:
+        """``(replicas, 2)`` int64: the prey and predators of each replica."""
+        cached = self._sizes
+        if cached is None or cached[0] is not self.prey or cached[1] is not self.predators:
+            b = torch.bincount(self.prey[REPLICA].long(), minlength=self.replicas)
+            c = torch.bincount(self.predators[REPLICA].long(), minlength=self.replicas)
+            self._sizes = cached = (self.prey, self.predators, torch.stack([b, c], dim=1))
+        return cached[2]
 
     def counts(self) -> torch.Tensor:
         """``(replicas, 3)`` int64: prey, predators and rich cells at step ``t`` (before its moves)."""
         if self.replicas == 1:  # the common single-realisation case, without two bincounts
             b = torch.tensor([self.prey.shape[1]], device=self.rich.device)
             c = torch.tensor([self.predators.shape[1]], device=self.rich.device)
-        else:
-            b = torch.bincount(self.prey[REPLICA].long(), minlength=self.replicas)
-            c = torch.bincount(self.predators[REPLICA].long(), minlength=self.replicas)
-        return torch.stack([b, c, self.rich], dim=1)
+            return torch.stack([b, c, self.rich], dim=1)
+        return torch.cat([self.sizes(), self.rich[:, None]], dim=1)
 
     def tile(self, times: int, seed: int) -> "ABMState":
         """A new batch of ``replicas * times`` realisations: replica ``r`` of this batch becomes
@@ -136,6 +148,49 @@ class ABMState:
                         predators=select_pool(self.predators),
                         rich_from=self.rich_from.view(self.replicas, cells)[keep].reshape(-1).clone(),
                         rich=self.rich[keep].clone(), regrow=self.regrow[keep].clone(), generator=generator)
+
+
+class _CellScratch:
+    """Per-cell work tensors of one grid size, kept between steps and never cleared between uses.
+
+    ``priority`` (int32) takes the smallest random priority per cell. Each use offsets its
+    priorities below those of every earlier use, so a value left from an earlier use never wins and
+    the grid needs no reset; only when the offsets run out of int32 is it refilled. ``mark`` (uint8)
+    marks cells with a stamp that is new at each use, for the same reason.
+    """
+
+    def __init__(self, cells: int, device: torch.device):
+        self.nowhere = cells  # one more cell, after the grid's, that no predator is ever on
+        self.priority = torch.full((cells + 1,), _NONE, dtype=torch.int32, device=device)
+        self.floor = _NONE  # every value in priority is at least floor
+        self.mark = torch.zeros(cells + 1, dtype=torch.uint8, device=device)
+        self.stamp = 0
+
+    def offset(self, n: int) -> int:
+        """The offset of the next ``n`` priorities ``0..n-1``: they all lie below the earlier ones."""
+        floor = self.floor - n
+        if floor < _INT32_MIN:
+            self.priority.fill_(_NONE)
+            floor = _NONE - n
+        self.floor = floor
+        return floor
+
+    def next_stamp(self) -> int:
+        if self.stamp == 255:
+            self.mark.zero_()
+            self.stamp = 0
+        self.stamp += 1
+        return self.stamp
+
+
+@dataclass
+class _Generation:
+    """A pool's deaths and births: ``alive``, a mask over the pool (None where nobody died); the
+    indices of the parents; their offspring, already turned and stepped (None where nobody was born)."""
+
+    alive: Optional[torch.Tensor]
+    parents: torch.Tensor
+    young: Optional[torch.Tensor]
 
 
 class PredatorPreyABM:
@@ -204,7 +259,42 @@ class PredatorPreyABM:
                                    for h in range(360)], dtype=torch.float32, device=self.device)
         self._drift = float(round(self.drift * scale))  # the drift, on the same grid
         self._extent = float(self.L * scale)
-        self._scratch: dict[tuple[int, int], torch.Tensor] = {}
+        # A turn by d degrees (d in -49..359: a move's turn or an offspring's random 360) as one index
+        # k = heading + d + 49 into tables of the new heading and its step, so that turning, wrapping the
+        # heading and looking up the step are gathers from small tables instead of float remainders.
+        k = torch.arange(360 + 359 + _TURN_OFFSET, device=self.device)
+        wrapped = (k - _TURN_OFFSET) % 360
+        self._heading_at = wrapped.to(torch.float32)
+        self._step_at = self._step[wrapped].T.contiguous()  # (2, k): rows dx, dy
+        self._turn_index = (self._turns + _TURN_OFFSET).long()
+        self._inverse_extent = self._wrap_multiplier()
+        self._prey_gain = torch.tensor(self.prey_gain, device=self.device)
+        self._predator_gain = torch.tensor(self.predator_gain, device=self.device)
+        self._scratch: Optional[_CellScratch] = None
+
+    def _wrap_multiplier(self) -> Optional[float]:
+        """A float32 ``m`` with ``floor(a * m) = floor(a / extent)`` for every integer position ``a`` that a
+        step can reach (``-scale <= a < extent + 2 scale``), so that wrapping is a multiply, a floor and a
+        subtraction instead of a float remainder; None where no such ``m`` is found. A correctly rounded
+        product is monotone in ``a``, so checking the ends of each range of equal quotient checks them all."""
+        E, scale = int(self._extent), self.position_scale
+        lo, hi = -scale, E + 2 * scale - 1
+        ends = [end for q in range(lo // E, hi // E + 1) for end in (max(q * E, lo), min((q + 1) * E - 1, hi))]
+        ends_t = torch.tensor(ends, dtype=torch.float32, device=self.device)
+        want = torch.tensor([float(a // E) for a in ends], device=self.device)
+        m = torch.tensor(1.0 / E, dtype=torch.float32, device=self.device)
+        for _ in range(4):
+            if torch.equal(torch.floor(ends_t * m), want):
+                return float(m)
+            m = torch.nextafter(m, torch.tensor(math.inf, device=self.device))
+        return None
+
+    def _wrap(self, xy: torch.Tensor) -> None:
+        """Positions back onto the torus, in place: ``a - extent floor(a / extent)``, exact on integers."""
+        if self._inverse_extent is None:
+            xy.remainder_(self._extent)
+        else:
+            xy.sub_((xy * self._inverse_extent).floor_(), alpha=self._extent)
 
     # ----------------------------------------------------------------- set-up
     def init(self, replicas: int, seed: int) -> ABMState:
@@ -251,64 +341,93 @@ class PredatorPreyABM:
         before the step from uniformly chosen individuals of each replica (the control of
         the paper's Eq. (11)); a count above the population removes everyone.
         """
+        R = state.replicas
+        # per-replica pool sizes, updated from the step's events instead of counted afresh (batches only)
+        sizes = state.sizes().clone() if R > 1 else None
         if remove_prey is not None:
-            state.prey = self._remove(state.prey, self._check_removal(remove_prey, state, "remove_prey"), state)
+            k = self._check_removal(remove_prey, state, "remove_prey")
+            state.prey = self._remove(state.prey, k, state, None if sizes is None else sizes[:, 0])
+            if sizes is not None:
+                sizes[:, 0] -= torch.minimum(k, sizes[:, 0])
         if remove_predators is not None:
-            state.predators = self._remove(state.predators,
-                                           self._check_removal(remove_predators, state, "remove_predators"), state)
+            k = self._check_removal(remove_predators, state, "remove_predators")
+            state.predators = self._remove(state.predators, k, state, None if sizes is None else sizes[:, 1])
+            if sizes is not None:
+                sizes[:, 1] -= torch.minimum(k, sizes[:, 1])
         t, g = state.t, state.generator
         tau = self.regrowth_time
+        scratch = self._scratch_for(state)
 
         # 1. prey: move, metabolism, graze, die, reproduce
         prey = state.prey
         self._move(prey, g)
         prey[ENERGY].sub_(1.0)
-        cell = self._cell(prey)
+        cell = self._cell(prey, state.replicas)
         grazing = (state.rich_from.index_select(0, cell) <= t).nonzero().squeeze(1)
         if grazing.numel():
             grazing_cells = cell.index_select(0, grazing)
-            winners = self._first_per_cell(grazing_cells, g, state, slot=0).nonzero().squeeze(1)
-            eaters = grazing.index_select(0, winners)
-            prey[ENERGY].index_add_(0, eaters, torch.full_like(eaters, 1, dtype=prey.dtype), alpha=self.prey_gain)
-            state.rich_from.index_fill_(0, grazing_cells.index_select(0, winners), t + tau + 1)
-            grazed = torch.bincount(prey[REPLICA].index_select(0, eaters).long(), minlength=state.replicas)
-            state.rich -= grazed
-            state.regrow[:, (t + tau + 1) % (tau + 2)] += grazed
-        prey = self._die_and_reproduce(prey, prey[ENERGY] >= 0, self.prey_reproduce, g)
+            winners = self._first_per_cell(grazing_cells, g, scratch)
+            eaters = grazing.masked_select(winners)
+            prey[ENERGY].index_put_((eaters,), self._prey_gain, accumulate=True)  # eaters are distinct
+            state.rich_from.index_fill_(0, grazing_cells.masked_select(winners), t + tau + 1)
+            # a single realisation's count needs no bincount
+            grazed = eaters.numel() if R == 1 else self._tally(prey, eaters, R)
+            state.rich.sub_(grazed)
+            state.regrow[:, (t + tau + 1) % (tau + 2)].add_(grazed)
+        # The prey pool is gathered once, after the predators ate. Until then the hunt sees the old
+        # pool, its dead moved to a cell no predator visits, followed by the offspring.
+        generation = self._next_generation(prey, self.prey_reproduce, g, sizes, 0)
+        if generation is not None:
+            if generation.alive is not None:
+                cell = cell.masked_fill_(~generation.alive, scratch.nowhere)
+            if generation.young is not None:
+                cell = torch.cat([cell, self._cell(generation.young, state.replicas)])
 
         # 2. predators: move, metabolism, hunt, die, reproduce
         predators = state.predators
         self._move(predators, g)
         predators[ENERGY].sub_(1.0)
-        eaten, hunters = self._hunt(self._cell(prey), self._cell(predators), g, state)
+        eaten, hunters = self._hunt(cell, self._cell(predators, state.replicas), g, scratch)
         if eaten.numel():
-            predators[ENERGY].index_add_(0, hunters, torch.ones(hunters.numel(), device=prey.device),
-                                         alpha=self.predator_gain)
-            keep = torch.ones(prey.shape[1], dtype=torch.bool, device=prey.device)
-            keep[eaten] = False
-            prey = prey.index_select(1, keep.nonzero().squeeze(1))
-        predators = self._die_and_reproduce(predators, predators[ENERGY] >= 0, self.predator_reproduce, g)
+            predators[ENERGY].index_put_((hunters,), self._predator_gain, accumulate=True)
+            if sizes is not None:
+                replica = prey[REPLICA]
+                if generation is not None and generation.young is not None:
+                    replica = torch.cat([replica, generation.young[REPLICA]])
+                sizes[:, 0] -= torch.bincount(replica.index_select(0, eaten).long(), minlength=R)
+        prey = self._assemble(prey, generation, eaten if eaten.numel() else None)
+        predators = self._assemble(predators, self._next_generation(predators, self.predator_reproduce, g, sizes, 1))
 
         # 3. regrowth: cells scheduled for step t + 1 turn rich
         slot = (t + 1) % (tau + 2)
-        state.rich += state.regrow[:, slot]
-        state.regrow[:, slot] = 0
+        due = state.regrow[:, slot]
+        state.rich.add_(due)
+        due.zero_()
         state.prey, state.predators, state.t = prey, predators, t + 1
+        if sizes is not None:
+            state._sizes = (prey, predators, sizes)
         return state
 
     def run(self, state: ABMState, steps: int, progress: bool = False) -> torch.Tensor:
         """Run ``steps`` free steps; returns the counts ``(steps + 1, replicas, 3)`` (prey, predators,
         rich cells) at steps ``t, ..., t + steps``."""
         steps = check_nonnegative_int(steps, "steps")
-        history = [state.counts()]
         iterator = range(steps)
         if progress:
             from tqdm import tqdm
             iterator = tqdm(iterator, desc="ABM", leave=False)
+        if state.replicas > 1:
+            history = [state.counts()]
+            for _ in iterator:
+                self.step(state)
+                history.append(state.counts())
+            return torch.stack(history)
+        # one realisation: its counts are the pool sizes and one number, kept as Python ints
+        history = [(state.prey.shape[1], state.predators.shape[1], int(state.rich))]
         for _ in iterator:
             self.step(state)
-            history.append(state.counts())
-        return torch.stack(history)
+            history.append((state.prey.shape[1], state.predators.shape[1], int(state.rich)))
+        return torch.tensor(history, dtype=torch.long, device=state.rich.device).view(-1, 1, 3)
 
     # ----------------------------------------------------------------- pieces
     def _move(self, pool: torch.Tensor, g: torch.Generator) -> None:
@@ -316,9 +435,8 @@ class PredatorPreyABM:
         if n == 0:
             return
         if self.walk == "heading":
-            turn = self._turns.index_select(0, torch.randint(0, 2500, (n,), generator=g, device=pool.device))
-            pool[HEADING].add_(turn).remainder_(360.0)
-            self._forward(pool)
+            turn = self._turn_index.index_select(0, torch.randint(0, 2500, (n,), generator=g, device=pool.device))
+            self._turn_and_forward(pool, turn.add_(pool[HEADING].long()))
         else:
             # von Neumann lattice walk: +x with probability 1/4 + drift/2, -x with 1/4 - drift/2.
             r = torch.rand(n, generator=g, device=pool.device)
@@ -330,44 +448,46 @@ class PredatorPreyABM:
             pool[Y].add_(up.float() - down.float(), alpha=self.position_scale)
             pool[X:Y + 1].remainder_(self._extent)
 
-    def _forward(self, pool: torch.Tensor) -> None:
-        """NetLogo's ``fd 1`` (heading 0 is +y, 90 is +x), plus the drift, on the torus; exact."""
-        pool[X:Y + 1].add_(self._step.index_select(0, pool[HEADING].long()).T)
+    def _turn_and_forward(self, pool: torch.Tensor, k: torch.Tensor) -> None:
+        """Turn every animal of ``pool`` to heading ``(k - 49) mod 360`` (``k`` = heading + turn + 49),
+        then NetLogo's ``fd 1`` (heading 0 is +y, 90 is +x), plus the drift, on the torus; exact."""
+        torch.index_select(self._heading_at, 0, k, out=pool[HEADING])
+        xy = pool[X:Y + 1]
+        xy.add_(self._step_at.index_select(1, k))
         if self._drift:
             pool[X].add_(self._drift)
-        pool[X:Y + 1].remainder_(self._extent)  # exact on integers: a - L floor(a / L)
+        self._wrap(xy)
 
     def positions(self, pool: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The ``x`` and ``y`` of every animal of ``pool`` in cells, in ``[0, L)``."""
         return pool[X] / self.position_scale, pool[Y] / self.position_scale
 
-    def _cell(self, pool: torch.Tensor) -> torch.Tensor:
+    def _cell(self, pool: torch.Tensor, replicas: int) -> torch.Tensor:
         L = self.L
-        cx, cy = torch.floor(pool[X:Y + 1] * (1.0 / self.position_scale))  # exact: a power of two
-        return ((pool[REPLICA] * L + cy) * L + cx).long()
+        cxy = (pool[X:Y + 1] * (1.0 / self.position_scale)).floor_()  # exact: a power of two
+        if replicas * L * L >= EXACT_FLOAT32:  # float32 rounds here: keep the historical order of operations
+            return ((pool[REPLICA] * L + cxy[1]) * L + cxy[0]).long()
+        cell = torch.add(cxy[0], cxy[1], alpha=L)  # every partial sum is an exact integer
+        if replicas > 1:
+            cell.add_(pool[REPLICA], alpha=L * L)
+        return cell.long()
 
-    def _scratch_for(self, state: ABMState, slot: int) -> torch.Tensor:
-        """A per-cell work tensor, kept between steps: slots 0 and 1 hold int32 priorities (all
-        ``_NONE`` between uses), slot 2 a bool mark (all False between uses)."""
-        key = (state.rich_from.numel(), slot)
-        if key not in self._scratch:
-            self._scratch = {k: v for k, v in self._scratch.items() if k[0] == key[0]}
-            self._scratch[key] = (torch.zeros(key[0], dtype=torch.bool, device=self.device) if slot == 2
-                                  else torch.full((key[0],), _NONE, dtype=torch.int32, device=self.device))
-        return self._scratch[key]
+    def _scratch_for(self, state: ABMState) -> _CellScratch:
+        cells = state.rich_from.numel()
+        if self._scratch is None or self._scratch.nowhere != cells:
+            self._scratch = _CellScratch(cells, self.device)
+        return self._scratch
 
-    def _first_per_cell(self, cells: torch.Tensor, g: torch.Generator, state: ABMState, slot: int) -> torch.Tensor:
+    def _first_per_cell(self, cells: torch.Tensor, g: torch.Generator, scratch: _CellScratch) -> torch.Tensor:
         """A mask over ``cells``: True for one uniformly chosen entry of every distinct cell (the
         smallest of distinct random priorities, so the choice is exact and deterministic on any device)."""
-        scratch = self._scratch_for(state, slot)
         key = torch.randperm(cells.numel(), generator=g, dtype=torch.int32, device=self.device)
-        scratch.scatter_reduce_(0, cells, key, "amin")
-        first = scratch.index_select(0, cells) == key
-        scratch.index_fill_(0, cells, _NONE)
-        return first
+        key.add_(scratch.offset(cells.numel()))
+        scratch.priority.scatter_reduce_(0, cells, key, "amin")
+        return scratch.priority.index_select(0, cells) == key
 
     def _hunt(self, prey_cells: torch.Tensor, predator_cells: torch.Tensor, g: torch.Generator,
-              state: ABMState) -> tuple[torch.Tensor, torch.Tensor]:
+              scratch: _CellScratch) -> tuple[torch.Tensor, torch.Tensor]:
         """Each predator eats at most one prey of its cell; the predators on a cell eat distinct prey.
 
         Returns ``(eaten prey indices, indices of the predators that ate)``. In each round, every
@@ -375,55 +495,112 @@ class PredatorPreyABM:
         prey, as NetLogo's one-at-a-time ``eat-sheep`` (``one-of sheep-here``) does.
         """
         empty = torch.empty(0, dtype=torch.long, device=self.device)
-        prey_idx = torch.arange(prey_cells.numel(), device=self.device)
-        hunter_idx = torch.arange(predator_cells.numel(), device=self.device)
+        if prey_cells.numel() == 0 or predator_cells.numel() == 0:
+            return empty, empty
+        # the first meeting looks at every animal, so it skips the index lists
+        prey_idx = self._on_marked(prey_cells, predator_cells, scratch)
+        pc = prey_cells.index_select(0, prey_idx)
+        hunter_idx = self._on_marked(predator_cells, pc, scratch)
+        hc = predator_cells.index_select(0, hunter_idx)
         eaten, fed = [], []
-        while True:
-            prey_idx, hunter_idx = self._meeting(prey_idx, hunter_idx, prey_cells, predator_cells, state)
-            if prey_idx.numel() == 0:
-                break
+        while prey_idx.numel():
             # every remaining cell holds both: its first prey and its first predator form a pair
-            meal = self._first_per_cell(prey_cells.index_select(0, prey_idx), g, state, slot=0)
-            fed_now = self._first_per_cell(predator_cells.index_select(0, hunter_idx), g, state, slot=1)
-            eaten.append(prey_idx[meal])
-            fed.append(hunter_idx[fed_now])
-            prey_idx, hunter_idx = prey_idx[~meal], hunter_idx[~fed_now]
+            meal = self._first_per_cell(pc, g, scratch)
+            fed_now = self._first_per_cell(hc, g, scratch)
+            eaten.append(prey_idx.masked_select(meal))
+            fed.append(hunter_idx.masked_select(fed_now))
+            if eaten[-1].numel() == prey_idx.numel() or fed[-1].numel() == hunter_idx.numel():
+                break  # no prey or no hungry predator is left
+            # the uneaten prey on a cell with a hungry predator, then the hungry predators on a cell
+            # with one of those prey
+            hungry = fed_now.logical_not_()
+            stamp = scratch.next_stamp()
+            scratch.mark.index_fill_(0, hc.masked_select(hungry), stamp)
+            left = meal.logical_not_().logical_and_(scratch.mark.index_select(0, pc) == stamp).nonzero().squeeze(1)
+            if left.numel() == 0:
+                break
+            prey_idx, pc = prey_idx.index_select(0, left), pc.index_select(0, left)
+            stamp = scratch.next_stamp()
+            scratch.mark.index_fill_(0, pc, stamp)
+            hungry = hungry.logical_and_(scratch.mark.index_select(0, hc) == stamp).nonzero().squeeze(1)
+            hunter_idx, hc = hunter_idx.index_select(0, hungry), hc.index_select(0, hungry)
         if not eaten:
             return empty, empty
         return torch.cat(eaten), torch.cat(fed)
 
-    def _meeting(self, prey_idx, hunter_idx, prey_cells, predator_cells, state):
-        """The prey and the predators among ``prey_idx`` and ``hunter_idx`` whose cell holds both."""
-        if prey_idx.numel() == 0 or hunter_idx.numel() == 0:
-            return prey_idx[:0], hunter_idx[:0]
-        mark = self._scratch_for(state, 2)
-        hc = predator_cells.index_select(0, hunter_idx)
-        mark.index_fill_(0, hc, True)
-        prey_idx = prey_idx[mark.index_select(0, prey_cells.index_select(0, prey_idx))]
-        mark.index_fill_(0, hc, False)
-        pc = prey_cells.index_select(0, prey_idx)
-        mark.index_fill_(0, pc, True)
-        hunter_idx = hunter_idx[mark.index_select(0, hc)]
-        mark.index_fill_(0, pc, False)
-        return prey_idx, hunter_idx
+    def _on_marked(self, cells: torch.Tensor, marked: torch.Tensor, scratch: _CellScratch) -> torch.Tensor:
+        """The indices of the entries of ``cells`` that are among the cells ``marked``."""
+        stamp = scratch.next_stamp()
+        scratch.mark.index_fill_(0, marked, stamp)
+        return (scratch.mark.index_select(0, cells) == stamp).nonzero().squeeze(1)
 
-    def _die_and_reproduce(self, pool: torch.Tensor, alive: torch.Tensor, rate: float,
-                           g: torch.Generator) -> torch.Tensor:
-        """Drop the dead; each survivor reproduces with probability ``rate`` percent: its energy is
-        halved and shared with one offspring, which turns by ``random 360`` degrees and steps once.
-        The survivors and copies of the parents come out of one gather; the copies then turn and step."""
-        births = alive & (torch.rand(pool.shape[1], generator=g, device=pool.device) < rate / 100)
-        pool[ENERGY].mul_(torch.where(births, 0.5, 1.0))
-        survivors, parents = alive.nonzero().squeeze(1), births.nonzero().squeeze(1)
-        if parents.numel() == 0 and survivors.numel() == pool.shape[1]:
-            return pool
-        pool = pool.index_select(1, torch.cat([survivors, parents]))
+    @staticmethod
+    def _tally(pool: torch.Tensor, idx: torch.Tensor, replicas: int) -> torch.Tensor:
+        """How many of the animals ``idx`` of ``pool`` each replica holds."""
+        return torch.bincount(pool[REPLICA].index_select(0, idx).long(), minlength=replicas)
+
+    def _next_generation(self, pool: torch.Tensor, rate: float, g: torch.Generator,
+                         sizes: Optional[torch.Tensor] = None, column: int = 0) -> Optional[_Generation]:
+        """Those with energy below 0 die; each survivor reproduces with probability ``rate`` percent:
+        its energy is halved and shared with one offspring, which turns by ``random 360`` degrees and
+        steps once. Halves the parents' energy in ``pool`` and returns who survives and the offspring
+        (see :meth:`_assemble`), or None where nobody died or was born. ``sizes[:, column]``, where
+        given, is updated by the deaths and births of each replica."""
+        energy = pool[ENERGY]
+        alive = energy >= 0
+        births = torch.rand(pool.shape[1], generator=g, device=pool.device) < rate / 100
+        births &= alive
+        dead, parents = (~alive).nonzero().squeeze(1), births.nonzero().squeeze(1)
+        if sizes is not None:
+            if dead.numel():
+                sizes[:, column] -= self._tally(pool, dead, sizes.shape[0])
+            if parents.numel():
+                sizes[:, column] += self._tally(pool, parents, sizes.shape[0])
+        if dead.numel() == 0 and parents.numel() == 0:
+            return None
+        young = None
         if parents.numel():
-            young = pool[:, survivors.numel():]  # a view: the offspring, in place
+            energy.index_copy_(0, parents, energy.index_select(0, parents).mul_(0.5))
+            young = pool.index_select(1, parents)
             turn = torch.randint(0, 360, (parents.numel(),), generator=g, device=pool.device)
-            young[HEADING].add_(turn).remainder_(360.0)
-            self._forward(young)
-        return pool
+            self._turn_and_forward(young, turn.add_(_TURN_OFFSET).add_(young[HEADING].long()))
+        return _Generation(alive if dead.numel() else None, parents, young)
+
+    @staticmethod
+    def _assemble(pool: torch.Tensor, generation: Optional[_Generation],
+                  eaten: Optional[torch.Tensor] = None) -> torch.Tensor:
+        """The next pool: the survivors of ``pool`` in order, then the offspring, less the entries
+        ``eaten`` of that sequence (numbered as the old pool, the offspring after it). One gather
+        from ``pool``, with the offspring written over the copies of their parents."""
+        n = pool.shape[1]
+        if generation is None and eaten is None:
+            return pool
+        if eaten is None:  # fewer operations: the survivors, then the parents' copies
+            alive, young = generation.alive, generation.young
+            survivors = torch.arange(n, device=pool.device) if alive is None else alive.nonzero().squeeze(1)
+            if young is None:
+                return pool.index_select(1, survivors)
+            out = pool.index_select(1, torch.cat([survivors, generation.parents]))
+            out[:, survivors.numel():] = young
+            return out
+        if generation is None or generation.alive is None:
+            keep = torch.ones(n, dtype=torch.bool, device=pool.device)
+        else:
+            keep = generation.alive
+        young = None if generation is None else generation.young
+        if young is not None:
+            keep = torch.cat([keep, torch.ones(young.shape[1], dtype=torch.bool, device=pool.device)])
+        if eaten is not None:
+            keep.index_fill_(0, eaten, False)
+        kept = keep.nonzero().squeeze(1)
+        if young is None:
+            return pool.index_select(1, kept)
+        first_young = int(torch.searchsorted(kept, n))
+        offspring = kept[first_young:] - n
+        kept[first_young:] = generation.parents.index_select(0, offspring)
+        out = pool.index_select(1, kept)
+        out[:, first_young:] = young.index_select(1, offspring)
+        return out
 
     def _check_removal(self, k: torch.Tensor, state: ABMState, name: str) -> torch.Tensor:
         if not torch.is_tensor(k) or k.shape != (state.replicas,):
@@ -436,13 +613,16 @@ class PredatorPreyABM:
             raise ValueError(f"{name} must be non-negative, got a minimum of {int(k.min())}")
         return k.long().to(self.device)
 
-    def _remove(self, pool: torch.Tensor, k: torch.Tensor, state: ABMState) -> torch.Tensor:
-        """Remove ``k[r]`` uniformly chosen animals of each replica ``r`` (all of them if fewer)."""
+    def _remove(self, pool: torch.Tensor, k: torch.Tensor, state: ABMState,
+                n: Optional[torch.Tensor] = None) -> torch.Tensor:
+        """Remove ``k[r]`` uniformly chosen animals of each replica ``r`` (all of them if fewer);
+        ``n``: the animals of each replica, where known."""
         if pool.shape[1] == 0 or int(k.sum()) == 0:
             return pool
         g = state.generator
         rep = pool[REPLICA].long()
-        n = torch.bincount(rep, minlength=state.replicas)
+        if n is None:
+            n = torch.bincount(rep, minlength=state.replicas)
         k = torch.minimum(k, n)
         u = torch.rand(pool.shape[1], generator=g, device=pool.device, dtype=torch.float64)
         # The k smallest of n uniforms are a uniform k-subset. Sort only a superset of candidates:
