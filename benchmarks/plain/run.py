@@ -33,17 +33,24 @@ from neuralcontrol.sections import mpc  # noqa: E402
 from neuralcontrol.studies import provenance  # noqa: E402
 
 
+#: Functions whose whole time (with what they call) a profile reports first: the vector field with its control.
+CUMULATIVE = {("continuous.py", "forward"): "the vector field with its control (ClosedLoop.forward, all it calls)"}
+
+
 def profile(run, top: int = 6) -> list[dict]:
-    """Where ``run``'s time goes (cProfile, self time): the ``top`` functions and their shares of the total."""
+    """Where ``run``'s time goes (cProfile): the share of the total spent in each function of ``CUMULATIVE``
+    with all it calls, then the ``top`` functions by their own time."""
     profiler = cProfile.Profile()
     profiler.enable()
     run()
     profiler.disable()
     stats = pstats.Stats(profiler).stats  # {(file, line, name): (calls, primitive, self, cumulative, callers)}
     total = sum(entry[2] for entry in stats.values())
+    whole = [{"op": label, "share": entry[3] / total, "calls": entry[0]} for (file, _, name), entry in stats.items()
+             for (suffix, function), label in CUMULATIVE.items() if file.endswith(suffix) and name == function]
     rows = sorted(stats.items(), key=lambda item: -item[1][2])[:top]
-    return [{"op": f"{Path(file).name}:{name}" if file != "~" else name, "share": entry[2] / total,
-             "calls": entry[0]} for (file, _, name), entry in rows]
+    return whole + [{"op": f"{Path(file).name}:{name}" if file != "~" else name, "share": entry[2] / total,
+                     "calls": entry[0]} for (file, _, name), entry in rows]
 
 
 def side_by_side(ours, plain, repeats: int) -> tuple[dict, object, object]:

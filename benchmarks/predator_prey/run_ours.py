@@ -4,7 +4,8 @@ On the paper's setup (255 x 255 torus, 2500 prey, 1250 predators), one thread:
   single   one realisation, T = 2000 free steps
   batch    50 realisations in one batch, T = 2000 (the 50 unseen instances of the section)
   epoch    one training epoch: 8 realisations x 1000 controlled steps with the surrogate gradient
-  profile  where the time of a batched step goes (torch profiler, 20 steps of the 50-replica batch)
+  profile  where the time of a step goes (torch profiler: 20 steps of the 50-replica batch, and 200 steps
+           of one realisation)
 Agent-steps = sum over steps of the living prey + predators at the start of each step, as for Mesa.
 
     python run_ours.py [--quick] [--out FILE.json]
@@ -65,13 +66,20 @@ def main():
 
     print("profile ...", flush=True)
     from torch.profiler import ProfilerActivity, profile
-    with profile(activities=[ProfilerActivity.CPU]) as prof:
-        for _ in range(20):
-            abm.step(state)
-    ops = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
-    total = sum(e.self_cpu_time_total for e in ops)
-    out["profile"] = [{"op": e.key, "share": e.self_cpu_time_total / total, "calls_per_step": e.count / 20}
-                      for e in ops[:8]]
+
+    def where_time_goes(state, steps):
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            for _ in range(steps):
+                abm.step(state)
+        ops = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+        total = sum(e.self_cpu_time_total for e in ops)
+        return [{"op": e.key, "share": e.self_cpu_time_total / total, "calls_per_step": e.count / steps}
+                for e in ops[:8]]
+
+    out["profile"] = where_time_goes(state, 20)  # the 50-replica batch, after its run
+    single = abm.init(1, seed=0)
+    abm.run(single, 500)  # into the populations' usual range first
+    out["profile_single"] = where_time_goes(single, 200)
     with open(args.out, "w") as f:
         json.dump(out, f, indent=1)
     s, b = out["single"], out["batch"]

@@ -25,19 +25,45 @@ def _ratio(x: float) -> str:
     return f"{x:,.0f}×" if x >= 100 else f"{x:.3g}×"
 
 
+def _time(s) -> str:
+    return "—" if s is None else _seconds(s)
+
+
+def _times(x) -> str:
+    return "—" if x is None else _ratio(x)
+
+
+def _goal(row: dict) -> str:
+    if row.get("goal") is None:
+        return ""
+    return f"{row['goal']}: {'met' if row['met'] else '**missed**'}"
+
+
 def table_lines(summary: dict) -> list[str]:
     lines = [
-        "| § | task | anchor | this library | anchor | anchor / ours | note |",
-        "| --- | --- | --- | ---: | ---: | ---: | --- |",
+        "| § | task | anchor | anchor | plain numpy/scipy | this library | anchor / ours | plain / ours | goal | note |",
+        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | --- | --- |",
     ]
-    runs: dict[str, str] = {}
+    runs: dict[str, list[str]] = {}  # each run (date, cores, versions) and the sections it measured
+    missed = []
     for r in summary["rows"]:
-        lines.append(f"| {r['section']} | {r['task']} | {r['anchor']} | {_seconds(r['ours_s'])} | "
-                     f"{_seconds(r['anchor_s'])} | {_ratio(r['speedup'])} | {r['note']} |")
+        lines.append(f"| {r['section']} | {r['task']} | {r['anchor']} | {_time(r['anchor_s'])} | "
+                     f"{_time(r.get('plain_s'))} | {_seconds(r['ours_s'])} | {_times(r['speedup'])} | "
+                     f"{_times(r.get('plain_speedup'))} | {_goal(r)} | {r['note']} |")
         load = " (machine loaded)" if r.get("load_warning") else ""
-        runs.setdefault(r["section"], f"{r['date']}, {r['cores']} cores, {r['versions']}{load}")
-    lines += ["", "Measured (one run per section, both sides in the same run, one thread each):", ""]
-    lines += [f"- {section}: {run}" for section, run in runs.items()]
+        sections = runs.setdefault(f"{r['date']}, {r['cores']} cores, {r['versions']}{load}", [])
+        if r["section"] not in sections:
+            sections.append(r["section"])
+        if r.get("met") is False:
+            missed.append(r)
+    lines += ["", "Measured (each benchmark in one run, all sides of a row in the same run, one thread each):", ""]
+    lines += [f"- {', '.join(sections)}: {run}" for run, sections in runs.items()]
+    if missed:
+        lines += ["", "Where the time goes in each row that misses its goal (measured in the same run; share of the "
+                      "library's time):", ""]
+        for r in missed:
+            shares = ", ".join(f"`{p['op']}` {100 * p['share']:.0f} %" for p in r.get("profile", [])) or "no profile recorded"
+            lines.append(f"- {r['section']} {r['task']}: {shares}")
     lines += ["", f"Collected into `benchmarks/summary.json` {summary['collected']} on "
                   f"{summary['collected_on']['cores']} cores ({summary['collected_on']['cpu']})."]
     return lines
