@@ -124,11 +124,10 @@ def plain_rows(data: dict) -> list[dict]:
            "load_warning": data["load_average_1min_at_end"] > data["cpu_count"]}
     t = data["tasks"]
     as_fast = lambda r: r["plain_speedup"] >= 1  # noqa: E731
-    plain = "plain numpy/scipy"
 
     def row(section, task, result, note=""):
         return _goal_row(_row(section, task, "—", result["ours_s"], None, run, note, plain_s=result["plain_s"]),
-                         "≥ 1× " + plain, as_fast, result.get("profile"))
+                         "≥ 1× plain", as_fast, result.get("profile"))
 
     cdi, exact = t["cdi_search"], t["cdi_exact"]
     sweep, long_sweep, cubic = t["bh_sweep"], t["bh_sweep_long"], t["cubic_velocity"]

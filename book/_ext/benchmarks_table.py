@@ -39,25 +39,39 @@ def _goal(row: dict) -> str:
     return f"{row['goal']}: {'met' if row['met'] else '**missed**'}"
 
 
+def _note(row: dict) -> str:
+    return "; ".join(filter(None, [_goal(row), row["note"]]))
+
+
 def table_lines(summary: dict) -> list[str]:
+    """Two tables: the rows against a tool a section names (with the plain solution where there is one for the
+    same work), then the rows against a plain numpy/scipy solution alone; then the runs and the profiles."""
+    tools = [r for r in summary["rows"] if r["anchor_s"] is not None]
+    plain = [r for r in summary["rows"] if r["anchor_s"] is None]
     lines = [
-        "| § | task | anchor | anchor | plain numpy/scipy | this library | anchor / ours | plain / ours | goal | note |",
-        "| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | --- | --- |",
+        "| § | task | anchor | anchor | plain | ours | anchor / ours | goal; note |",
+        "| --- | --- | --- | ---: | ---: | ---: | ---: | --- |",
     ]
-    runs: dict[str, list[str]] = {}  # each run (date, cores, versions) and the sections it measured
-    missed = []
-    for r in summary["rows"]:
+    for r in tools:
+        extra = "" if r.get("plain_speedup") is None else f"plain / ours {_ratio(r['plain_speedup'])}"
         lines.append(f"| {r['section']} | {r['task']} | {r['anchor']} | {_time(r['anchor_s'])} | "
                      f"{_time(r.get('plain_s'))} | {_seconds(r['ours_s'])} | {_times(r['speedup'])} | "
-                     f"{_times(r.get('plain_speedup'))} | {_goal(r)} | {r['note']} |")
+                     f"{'; '.join(filter(None, [_note(r), extra]))} |")
+    if plain:
+        lines += ["", "Against the plain numpy/scipy solutions of `benchmarks/plain/anchors.py`:", "",
+                  "| § | task | plain | ours | plain / ours | goal; note |",
+                  "| --- | --- | ---: | ---: | ---: | --- |"]
+        lines += [f"| {r['section']} | {r['task']} | {_time(r['plain_s'])} | {_seconds(r['ours_s'])} | "
+                  f"{_times(r['plain_speedup'])} | {_note(r)} |" for r in plain]
+    runs: dict[str, list[str]] = {}  # each run (date, cores, versions) and the sections it measured
+    for r in summary["rows"]:
         load = " (machine loaded)" if r.get("load_warning") else ""
         sections = runs.setdefault(f"{r['date']}, {r['cores']} cores, {r['versions']}{load}", [])
         if r["section"] not in sections:
             sections.append(r["section"])
-        if r.get("met") is False:
-            missed.append(r)
     lines += ["", "Measured (each benchmark in one run, all sides of a row in the same run, one thread each):", ""]
     lines += [f"- {', '.join(sections)}: {run}" for run, sections in runs.items()]
+    missed = [r for r in summary["rows"] if r.get("met") is False]
     if missed:
         lines += ["", "Where the time goes in each row that misses its goal (measured in the same run; share of the "
                       "library's time):", ""]

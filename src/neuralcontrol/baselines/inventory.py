@@ -43,7 +43,7 @@ def state_policy(system: DualSourcing, controller, dtype: torch.dtype = torch.fl
 
     The controller must return whole numbers (as the straight-through estimators do); anything else
     raises, since the exact evaluation is only defined for integer orders. A capped dual index policy with
-    whole-number parameters is evaluated by its numpy twin, :meth:`~neuralcontrol.CappedDualIndexPolicy.state_orders`."""
+    whole-number parameters is evaluated by its numpy twin, ``CappedDualIndexPolicy.state_orders``."""
     if isinstance(controller, CappedDualIndexPolicy) and all(
             isinstance(v, Integral) and not isinstance(v, bool) for v in (controller.s_e, controller.s_r, controller.cap)):
         return controller.state_orders
