@@ -231,3 +231,20 @@ def test_policy_costs_score_every_policy_on_the_same_paths():
     assert scores["a"]["mean cost per period"] == float(per_path.mean())
     with pytest.raises(ValueError, match="start state for each"):
         nc.policy_costs(system, {"a": policy}, demands, {})
+
+
+@pytest.mark.parametrize("lead_times", [(2, 0), (3, 1)])
+def test_cdi_state_orders_are_the_policy_on_numpy_states(lead_times):
+    # the numpy form the exact evaluation calls against the torch policy the rollouts call, on random states
+    import numpy as np
+
+    system = DualSourcing(lead_time_regular=lead_times[0], lead_time_expedited=lead_times[1])
+    policy = CappedDualIndexPolicy(system, 4, 11, 3)
+    rng = np.random.default_rng(0)
+    I = rng.integers(-15, 20, size=200)
+    regular, expedited = rng.integers(0, 9, size=(200, system.l_r)), rng.integers(0, 9, size=(200, system.l_e))
+    q_r, q_e = policy.state_orders(I, regular, expedited)
+    x = torch.as_tensor(np.column_stack([I, regular, expedited]), dtype=f64)
+    u = policy(0, x)
+    assert np.array_equal(q_r, u[:, 0].numpy()) and np.array_equal(q_e, u[:, 1].numpy())
+    assert nc.state_policy(system, policy) == policy.state_orders  # what the exact evaluation uses
