@@ -99,20 +99,15 @@ def test_an_interrupted_command_resumes_where_it_stopped(tmp_path):
                "--out", str(tmp_path)]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT / "tests"), os.environ.get("PYTHONPATH", "")])}
     path = tmp_path / "slow.jsonl"
-    process = subprocess.Popen(command, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as a terminal delivers it: the default disposition, whatever the test process has (in full gate runs
+    # a pytest worker had SIGINT ignored, and a child started with it ignored never sees it)
+    process = subprocess.Popen(command, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < 2):
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
-    # Once, in a full gate run on a loaded machine, the first SIGINT went unanswered and the run finished every
-    # seed; a user would press Ctrl-C again, so the test repeats it until the command exits.
-    err = ""
-    for _ in range(60):
-        try:
-            _, err = process.communicate(timeout=1)
-            break
-        except subprocess.TimeoutExpired:
-            process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
     stored = len(_lines(path))
     assert 2 <= stored < 8
