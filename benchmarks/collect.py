@@ -28,18 +28,14 @@ def _load(name: str) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
-def _row(section, task, anchor, ours_s, anchor_s, run, note="", *, plain_s=None, goal=None, met=None):
-    """One row. ``anchor_s`` / ``plain_s``: None where the row has no such side; ``goal``: what the row must show
-    (text), ``met``: whether this run shows it (None: the row has no goal)."""
+def _row(section, task, anchor, ours_s, anchor_s, run, note="", *, plain_s=None):
+    """One row without a goal (:func:`_goal_row` adds one). ``anchor_s`` / ``plain_s``: None where the row has no
+    such side."""
     return {"section": section, "task": task, "anchor": anchor, "ours_s": ours_s, "anchor_s": anchor_s,
             "speedup": None if anchor_s is None else anchor_s / ours_s, "plain_s": plain_s,
-            "plain_speedup": None if plain_s is None else plain_s / ours_s, "goal": goal, "met": met,
+            "plain_speedup": None if plain_s is None else plain_s / ours_s, "goal": None, "met": None,
             "date": run["date"], "cores": run["cores"], "versions": run["versions"],
             "load_warning": run.get("load_warning", False), "note": note}
-
-
-def _at_least(ratio: float, times: float) -> bool:
-    return ratio >= times
 
 
 #: Where a goal missed by a row is explained: the measured profile of where its time goes.
