@@ -11,7 +11,7 @@ JOBS   ?= 2
 # pytest-xdist: each notebook in one worker (its cells in order, one kernel), in the order book/conftest.py sets
 XDIST  := -n $(JOBS) --dist loadfile --no-loadscope-reorder
 
-.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce studies clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto benchmark-studies benchmark-plain
+.PHONY: book test test-strict setup notebooks html html-strict browser-test reproduce studies verify-studies clean bench benchmark-inventory benchmark-predator-prey benchmark-kuramoto benchmark-studies benchmark-plain
 
 setup: $(STAMP)
 
@@ -57,6 +57,12 @@ reproduce: setup
 STUDY ?= all
 studies: setup
 	$(PY) -m neuralcontrol study $(STUDY) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
+
+# On demand, not in CI: check the stored study records against the current code by re-running 2 seeds of each study
+# whose code changed (about half an hour for all on 2 cores); records that reproduce are re-stamped, a study that
+# does not is rerun. STUDY=name for one.
+verify-studies: setup
+	$(PY) -m neuralcontrol verify $(STUDY) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
 # The gate: unit tests, and every notebook executed by nbval, its checked cells compared as text and its
 # recorded results compared with results/ within their reproduction tolerances (book/conftest.py).

@@ -7,7 +7,7 @@ Two kinds of comparison, so that the gate passes on any CPU and still fails when
   above any rounding difference.
 - Every notebook saves its results through :class:`neuralcontrol.Results`; here they go to
   ``_build/gate/results/`` and are compared on saving with the committed ``results/`` under each value's
-  reproduction tolerance (``neuralcontrol.results.Reproduction``). A value outside it fails the saving
+  reproduction tolerance (``neuralcontrol.book.results.Reproduction``). A value outside it fails the saving
   cell, with the committed and the new value in the message; ``_build/gate/results/reproduction/`` keeps
   a report per notebook.
 

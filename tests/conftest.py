@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from neuralcontrol.results import COMPARE_ENV, RESULTS_ENV, STRICT_ENV
+from neuralcontrol.book.results import COMPARE_ENV, RESULTS_ENV, STRICT_ENV
 
 GATE_ENV = (RESULTS_ENV, COMPARE_ENV, STRICT_ENV)
 

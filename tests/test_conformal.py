@@ -7,12 +7,14 @@ import pytest
 
 from neuralcontrol.conformal import (
     barber_normalise,
+    binomial_band,
     conformal_intervals,
     conformal_quantile,
     conformal_rank,
     coverage,
     geometric_weights,
     puncc_intervals,
+    repeated_coverage,
     weighted_conformal_quantile,
 )
 
@@ -38,23 +40,46 @@ def test_too_few_calibration_samples_give_an_infinite_interval_with_a_warning():
 
 
 def test_coverage_on_exchangeable_data_is_within_a_binomial_tolerance():
-    # 30 independent Gaussian entries x 20 repetitions = 600 calibration sets of n = 100. Given its set, an
-    # interval covers a new point with probability F(q) ~ Beta(k, n + 1 - k), k = 91: mean k / (n + 1) =
-    # 0.901, variance k (n + 1 - k) / ((n + 1)^2 (n + 2)). Each set is tested on 500 points (binomial
-    # noise on top). The mean over the 600 must lie within 4 standard deviations of 91 / 101.
+    # 30 independent Gaussian entries x 20 repetitions = 600 independent calibration sets of n = 100, each tested
+    # on 500 points: the mean coverage must lie within binomial_band's 4 standard deviations of 91 / 101.
     rng = np.random.default_rng(0)
-    covered = []
-    for _ in range(20):
-        calib = rng.normal(size=(100, 30))
-        test = rng.normal(size=(500, 30))
-        lower, upper = conformal_intervals(np.zeros(30), calib, 0.1)
-        per_entry, _ = coverage(test, lower, upper)
-        covered.append(per_entry)
-    covered = np.concatenate(covered)
-    n, k = 100, 91
-    beta_var = k * (n + 1 - k) / ((n + 1) ** 2 * (n + 2))
-    sd = math.sqrt((beta_var + 0.9 * 0.1 / 500) / len(covered))
-    assert abs(covered.mean() - k / (n + 1)) < 4 * sd
+    per_entry, overall, _ = repeated_coverage(np.zeros(30), lambda n: rng.normal(size=(n, 30)), 0.1, repeats=20,
+                                              calibration=100, test=500)
+    mean, low, high = binomial_band(100, 0.1, 500, 20 * 30)
+    assert mean == 91 / 101 and low < per_entry.mean() < high
+    assert per_entry.mean() == pytest.approx(overall.mean(), abs=1e-15)  # the same mean, in two orders
+
+
+def test_repeated_coverage_on_a_hand_made_case():
+    # n = 9 calibration paths at alpha = 0.1: the rank is 9, so each interval is prediction -+ the largest score.
+    first = np.array([[-1, 2], [2, 4], [-3, 6], [4, 8], [-5, 10], [6, 12], [-7, 14], [8, 16], [-9, 18]], float)
+    draws = [first, np.array([[0, 0], [10, 5], [-9, 19]], float),  # q = (9, 18): entries 2/3, 2/3; whole 1/3
+             np.abs(first) * [0.5, 0.5], np.array([[4.5, -9], [4.6, 0], [-1, 1]], float)]  # q = (4.5, 9):
+    asked = []  # entries 2/3, 1; whole 2/3
+
+    def draw(n):
+        asked.append(n)
+        return draws[len(asked) - 1]
+
+    per_entry, overall, simultaneous = repeated_coverage(np.zeros(2), draw, 0.1, repeats=2, calibration=9, test=3)
+    assert asked == [9, 3, 9, 3]  # calibration, then test, in each repetition
+    assert np.allclose(per_entry, [2 / 3, 5 / 6], rtol=0, atol=1e-15)
+    assert np.allclose(overall, [2 / 3, 5 / 6], rtol=0, atol=1e-15)
+    assert np.allclose(simultaneous, [1 / 3, 2 / 3], rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("n, alpha, k, n_test, repeats, z", [(100, 0.1, 91, 1000, 20, 4.0), (9, 0.1, 9, 50, 3, 2.0),
+                                                             (19, 0.05, 19, 1, 1, 1.0)])
+def test_binomial_band_is_the_spread_of_a_beta_binomial_share(n, alpha, k, n_test, repeats, z):
+    # Given the calibration set an interval covers with probability Beta(k, n + 1 - k), so one set's number of
+    # covered test points is beta-binomial: scipy's moments of that distribution, averaged over the sets.
+    from scipy import stats
+
+    covered = stats.betabinom(n_test, k, n + 1 - k)
+    mean, sd = covered.mean() / n_test, math.sqrt(covered.var() / n_test ** 2 / repeats)
+    assert binomial_band(n, alpha, n_test, repeats, z) == pytest.approx((mean, mean - z * sd, mean + z * sd),
+                                                                       rel=1e-12)
+    assert mean == pytest.approx(stats.beta(k, n + 1 - k).mean(), rel=1e-14)
 
 
 def test_puncc_gives_the_same_bounds_as_the_vectorised_quantile():
@@ -105,6 +130,14 @@ def test_bad_input_raises_value_error():
         weighted_conformal_quantile(np.arange(3.0), np.ones(4), 0.1)
     with pytest.raises(ValueError, match="NaN"):
         conformal_quantile(np.array([1.0, float("nan")]), 0.1)
+    with pytest.raises(ValueError, match="repeats"):
+        repeated_coverage(np.zeros(2), lambda n: np.zeros((n, 2)), 0.1, repeats=0, calibration=9, test=3)
+    with pytest.raises(ValueError, match="draw"):
+        repeated_coverage(np.zeros(2), np.zeros((9, 2)), 0.1, repeats=1, calibration=9, test=3)
+    with pytest.raises(ValueError, match="n_calibration"):
+        binomial_band(5, 0.1, 100, 1)  # rank ceil(6 * 0.9) = 6 > 5: an infinite interval
+    with pytest.raises(ValueError, match="z"):
+        binomial_band(100, 0.1, 100, 1, z=0.0)
 
 
 def test_conformal_quantile_returns_one_type_whether_finite_or_not():

@@ -15,10 +15,11 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 TRAINING = '''import neuralcontrol as nc
-from neuralcontrol.sections import beverton_holt as bh
+from neuralcontrol import book
+from neuralcontrol.book.sections import beverton_holt as bh
 
-fit = bh.train_nnc(bh.Setup(), bh.NNCConfig(epochs=200, lr={lr}), seed=0)
-results = nc.Results("beverton_holt")
+fit = bh.train_nnc(bh.Setup(config=bh.NNCConfig(epochs=200, lr={lr})), seed=0)
+results = book.Results("beverton_holt")
 results.record("beverton_holt.J1_nnc", -fit.best_loss)'''
 
 
@@ -36,8 +37,8 @@ def project(tmp_path: Path, lr: float) -> Path:
     nb.cells[1].execution_count = 1
     nbformat.write(nb, tmp_path / "book" / "demo.ipynb")
     committed = {}
-    exec(TRAINING.format(lr=1e-2).replace('nc.Results("beverton_holt")',
-                                          f'nc.Results("beverton_holt", directory={str(tmp_path / "results")!r})'),
+    exec(TRAINING.format(lr=1e-2).replace('book.Results("beverton_holt")',
+                                          f'book.Results("beverton_holt", directory={str(tmp_path / "results")!r})'),
          committed)
     committed["results"].save()
     return tmp_path

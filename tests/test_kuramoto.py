@@ -77,7 +77,7 @@ def test_coupling_on_an_open_lattice_and_without_a_graph():
 
 def test_open_loop_nodec_evaluation_is_the_network():
     # The open-loop call skips the identity time map; its values are the network's, at one time or many.
-    from neuralcontrol.sections.kuramoto import nodec_controller
+    from neuralcontrol.book.sections.kuramoto import nodec_controller
 
     model = nodec_controller()
     t = torch.tensor(0.3, dtype=torch.float64)
@@ -280,3 +280,107 @@ def test_per_node_control_and_batched_initial_conditions():
     u = ones.clone()
     u[:, 0] = 0
     assert torch.allclose(node.f(None, theta, u)[:, 0], omega[0].expand(4))
+
+
+def uncoupled_problem(n=6):
+    # K = 0: every phase turns at its own frequency, theta(t) = theta0 + omega t, which RK4 integrates exactly
+    # (to rounding): an independent answer for the phases whatever the control.
+    g = Graph.lattice(2, n // 2)
+    omega = torch.randn(n, generator=torch.Generator().manual_seed(11), dtype=torch.float64)
+    theta0 = torch.randn(1, n, generator=torch.Generator().manual_seed(12), dtype=torch.float64)
+    return Kuramoto(g, omega, 0.0), theta0, omega
+
+
+def test_terminal_phase_loss_takes_the_sgd_step_of_autograd_and_then_measures():
+    from neuralcontrol import NODEC, TerminalPhaseLoss, train
+
+    system, theta0 = tiny_problem()
+    T, lr, steps = 0.5, 0.05, 10
+    t = torch.tensor([0.0, T], dtype=torch.float64)
+    options = {"step_size": T / steps}
+    torch.manual_seed(3)
+    model = NODEC(1, hidden=(4,), init="kaiming").double()
+    # by hand: J8(theta(T)) through the RK4 solve, its gradient and one SGD step
+    by_hand = NODEC(1, hidden=(4,)).double()
+    by_hand.load_state_dict(model.state_dict())
+    J = sync_loss(system.graph, solve(system, by_hand, theta0, t, method="rk4", options=options).x[-1]).sum()
+    grads = torch.autograd.grad(J, list(by_hand.parameters()))
+    with torch.no_grad():
+        for p, g in zip(by_hand.parameters(), grads):
+            p -= lr * g
+        r_after = float(order_parameter(solve(system, by_hand, theta0, t, method="rk4", options=options).x[-1])[0])
+    loss = TerminalPhaseLoss(system, theta0, T, epochs=1, method="rk4", steps=steps)
+    fit = train(model, loss, epochs=loss.epochs + 1, lr=lr, optimizer="sgd", seed=None, progress=False, stop=loss.stop)
+    assert fit.history[0] == float(J.detach()) and len(fit.history) == 2  # the step's loss and the measuring solve's
+    for p, q in zip(model.parameters(), by_hand.parameters()):
+        assert torch.allclose(p, q, rtol=0, atol=1e-15)  # the same step (foreach SGD may round differently)
+    assert loss.orders[-1] == pytest.approx(r_after, abs=1e-14)
+    assert loss.evaluations == 2 * steps * 4  # two RK4 solves of 10 steps, four evaluations each
+    assert not loss(model, 1).requires_grad  # the measuring epoch records no graph
+
+
+def test_terminal_phase_loss_stops_before_a_step_at_the_target():
+    from neuralcontrol import NODEC, TerminalPhaseLoss, train
+
+    system, theta0 = tiny_problem()
+    torch.manual_seed(3)
+    model = NODEC(1, hidden=(4,), init="kaiming").double()
+    start = [p.detach().clone() for p in model.parameters()]
+    r0 = float(order_parameter(solve(system, model, theta0, torch.tensor([0.0, 0.5], dtype=torch.float64)).x[-1])[0])
+    loss = TerminalPhaseLoss(system, theta0, 0.5, epochs=3, target_order=r0 / 2)  # dopri5; the start reaches it
+    train(model, loss, epochs=loss.epochs + 1, lr=0.1, optimizer="sgd", seed=None, progress=False, stop=loss.stop)
+    assert len(loss.orders) == 1 and loss.orders[0] == pytest.approx(r0, abs=1e-12)
+    assert all(torch.equal(p, q) for p, q in zip(model.parameters(), start))
+    with pytest.raises(ValueError, match="method"):
+        TerminalPhaseLoss(system, theta0, 0.5, epochs=1, method="euler")
+    with pytest.raises(ValueError, match="target_order"):
+        TerminalPhaseLoss(system, theta0, 0.5, epochs=1, target_order=1.5)
+    with pytest.raises(ValueError, match="epochs"):
+        TerminalPhaseLoss(system, theta0, 0.5, epochs=-1)
+
+
+def test_evaluate_phases_on_uncoupled_oscillators():
+    from neuralcontrol import evaluate_phases
+
+    system, theta0, omega = uncoupled_problem()
+    T = 1.0
+    t = torch.linspace(0.0, T, 11, dtype=torch.float64)
+    exact = theta0[0] + omega * t[:, None]
+
+    def ramp(t, x):  # u(t) = t, open loop: one value per time, or per batch row at one time
+        return t.reshape(-1, 1) if x is None else t.reshape(1, 1).expand(x.shape[0], 1)
+
+    ev = evaluate_phases(system, ramp, theta0, t, method="rk4", options={"step_size": 0.01})
+    assert np.allclose(ev.theta, exact.numpy(), rtol=0, atol=1e-13)
+    assert ev.order == pytest.approx(float(order_parameter(exact[-1:])[0]), abs=1e-13)
+    assert ev.J8 == pytest.approx(float(sync_loss(system.graph, exact[-1:])[0]), abs=1e-12)
+    # int_0^1 t^2 dt = 1/3; the trapezoidal rule on step h adds exactly h^2 / 6 for t^2
+    assert ev.energy == pytest.approx(1 / 3 + 0.1 ** 2 / 6, abs=1e-14) and np.array_equal(ev.u, ev.t)
+    fine = torch.linspace(0.0, T, 1001, dtype=torch.float64)
+    ev = evaluate_phases(system, ramp, theta0, t, method="rk4", options={"step_size": 0.01}, t_u=fine)
+    assert ev.u.shape == (1001,) and ev.energy == pytest.approx(1 / 3 + 1e-3 ** 2 / 6, abs=1e-14)
+    with pytest.raises(ValueError, match="theta0"):
+        evaluate_phases(system, ramp, theta0.expand(2, -1), t)
+    with pytest.raises(ValueError, match="t_u"):
+        evaluate_phases(system, ramp, theta0, t, t_u=torch.flip(fine, [0]))
+
+
+def test_evaluate_agm_integrates_the_pieces_and_their_exact_energy():
+    from neuralcontrol import evaluate_agm
+
+    system, theta0, omega = uncoupled_problem()
+    T, M = 0.5, 5
+    u0 = torch.tensor([1.0, 3.0, 2.0, 0.5, 1.5], dtype=torch.float64)
+    result = adjoint_gradient_method(system, theta0, T, lr=1e-3, iterations=1, intervals=M, u0=u0, steps_per_interval=2)
+    ev = evaluate_agm(system, theta0, result, steps=100, points=11)
+    t = torch.linspace(0.0, T, 11, dtype=torch.float64)
+    assert np.allclose(ev.t, t.numpy(), rtol=0, atol=1e-15)
+    assert np.allclose(ev.theta, (theta0[0] + omega * t[:, None]).numpy(), rtol=0, atol=1e-13)
+    # K = 0: J8 does not depend on u, so the step leaves u as it was; the energy is sum u_k^2 T / M
+    assert torch.equal(result.u, u0)
+    assert ev.energy == pytest.approx(float((u0 ** 2).sum()) * T / M, rel=1e-15)
+    assert ev.u.tolist() == u0.repeat_interleave(2).tolist() and ev.t_u[0] == 0 and ev.t_u[-1] == pytest.approx(T)
+    with pytest.raises(ValueError, match="steps"):
+        evaluate_agm(system, theta0, result, steps=102, points=11)
+    with pytest.raises(ValueError, match="points"):
+        evaluate_agm(system, theta0, result, steps=100, points=8)

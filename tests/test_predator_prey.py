@@ -1,5 +1,7 @@
 """The predator–prey ABM: bookkeeping on tiny grids, removals, the two-node NNC and the surrogate path."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -284,3 +286,51 @@ def test_the_gradient_check_compares_surrogates_with_finite_differences():
     assert (check.finite_differences_se >= 0).all() and -1 <= check.cosine("naive") <= 1
     with pytest.raises(ValueError, match="h > 0"):
         nc.abm_gradient_check(abm, bank, (0.01, 0.01), {"naive": eye}, targets, steps=8, last=4, h=(0.0, 0.1), seed=2)
+
+
+def test_removal_loss_is_j2_of_the_bank_forked_under_the_epoch_seed():
+    # The loss by hand, from the ABM's step alone: fork the bank under seed 10_000 * seed + epoch, remove
+    # floor(b w1) prey and floor(c w2) predators before each step, average each replica's last counts, then
+    # J2 of the replica average.
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=15)
+    bank = abm.init(3, seed=0)
+    abm.run(bank, 10)
+    targets = torch.tensor([40.0, 8.0], dtype=torch.float64)
+    model = nc.RemovalNNC((0.04, 0.09))
+    loss = nc.RemovalLoss(abm, bank, torch.eye(2, dtype=torch.float64), targets, steps=6, last=3, seed=2)
+    J = loss(model, 4)
+    w = model.w.detach().numpy()
+    state = bank.tile(1, seed=20_004)
+    counts = [state.counts()[:, :2].numpy().astype(float)]
+    for _ in range(6):
+        removal = np.floor(counts[-1] * w).astype(np.int64)
+        abm.step(state, torch.from_numpy(removal[:, 0]), torch.from_numpy(removal[:, 1]))
+        counts.append(state.counts()[:, :2].numpy().astype(float))
+    reached = np.stack(counts)[-3:].mean(0).mean(0)  # steps 4..6, then the replicas
+    assert float(J.detach()) == pytest.approx(((reached - targets.numpy()) ** 2).sum(), rel=1e-12)
+    assert J.requires_grad
+    assert loss.reached[4] == pytest.approx((*reached, *w), rel=1e-12)
+    record = loss.record(5)
+    assert record[4] == loss.reached[4] and all(math.isnan(v) for v in record[0])  # epochs 0..3 never ran
+    bad = dict(steps=6, last=3, seed=2)
+    with pytest.raises(ValueError, match="targets"):
+        nc.RemovalLoss(abm, bank, torch.eye(2, dtype=torch.float64), torch.zeros(3), **bad)
+    with pytest.raises(ValueError, match="A must"):
+        nc.RemovalLoss(abm, bank, torch.eye(3, dtype=torch.float64), targets, **bad)
+    with pytest.raises(ValueError, match="last"):
+        nc.RemovalLoss(abm, bank, torch.eye(2, dtype=torch.float64), targets, steps=2, last=3, seed=2)
+    with pytest.raises(ValueError, match="seed"):
+        nc.RemovalLoss(abm, bank, torch.eye(2, dtype=torch.float64), targets, steps=6, last=3, seed=-1)
+
+
+def test_averaged_w_is_the_mean_w_of_the_last_epochs():
+    reached = [(0.0, 0.0, 1.0, 10.0), (9.0, 9.0, 2.0, 20.0), (9.0, 9.0, 3.0, 30.0), (9.0, 9.0, 5.0, 60.0)]
+    assert nc.averaged_w(reached, 2) == (4.0, 45.0)
+    assert nc.averaged_w(reached, 4) == (2.75, 30.0)
+    for last in (0, 5, 2.0):
+        with pytest.raises(ValueError, match="last"):
+            nc.averaged_w(reached, last)
+    with pytest.raises(ValueError, match="no w"):
+        nc.averaged_w([(math.nan,) * 4] + reached, 5)
+    with pytest.raises(ValueError, match="reached"):
+        nc.averaged_w([(1.0, 2.0)], 1)

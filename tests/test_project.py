@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 import neuralcontrol as nc
+from neuralcontrol import book
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -120,7 +121,7 @@ def test_every_figure_has_a_label_and_a_caption_that_names_its_paper_figure():
 
 
 def test_save_figure_writes_stable_png_and_pdf(tmp_path):
-    nc.use_book_style()
+    book.use_book_style()
     fig, ax = plt.subplots()
     ax.plot([0, 1], [1, 0])
     paths = nc.save_figure(fig, "fig-test", directory=tmp_path)
@@ -163,22 +164,27 @@ def test_the_api_page_documents_exactly_the_public_names():
 
 
 #: The package's layers, lowest first: a module imports only from layers below its own.
-LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "results", "studies"}, {"dynamics"}, {"controllers"},
-          {"baselines", "training"}, {"sections"}, {"reproduce"}, {"__init__", "__main__"}]
+LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "studies"}, {"dynamics"}, {"controllers"},
+          {"baselines", "training"}, {"book"}, {"__init__", "__main__"}]
+#: The book layer's own order (neuralcontrol.book): the sections build on its style and its results, the registry of
+#: studies names the sections, the views read the registry, the command line uses them all.
+BOOK_LAYERS = [{"style", "results"}, {"schematics", "sections"}, {"studies"}, {"views"}, {"reproduce"}, {"__init__"}]
 
 
-def _package_imports():
+def _package_imports(package=ROOT / "src" / "neuralcontrol"):
     """(file, importing unit, imported unit) for every import between the package's top-level modules and
     subpackages (a unit: ``training``, ``dynamics``, ...)."""
     import ast
 
-    package = ROOT / "src" / "neuralcontrol"
     units = {p.stem for p in package.glob("*.py")} | {p.parent.name for p in package.glob("*/__init__.py")}
     for path in package.rglob("*.py"):
         parts = path.relative_to(package).parts
         source = parts[0].removesuffix(".py")
         for node in ast.walk(ast.parse(path.read_text())):
             if not (isinstance(node, ast.ImportFrom) and node.level):
+                continue
+            if node.level > len(parts):  # the dots lead out of this package (the book layer using the library)
+                yield path, source, "neuralcontrol"
                 continue
             package_path = list(parts[:-1])[: len(parts) - node.level]  # the package the dots lead to
             target = (package_path + (node.module or node.names[0].name).split("."))[0]
@@ -193,13 +199,29 @@ def test_imports_point_one_way_down_the_layers():
         assert rank[target] < rank[source], f"{path.name}: {source} imports {target}, which is not below it"
 
 
+def test_the_book_layer_imports_point_one_way_and_the_library_never_imports_it():
+    rank = {unit: i for i, layer in enumerate(BOOK_LAYERS) for unit in layer}
+    for path, source, target in _package_imports(ROOT / "src" / "neuralcontrol" / "book"):
+        if target == "neuralcontrol":
+            continue
+        assert source in rank and target in rank, f"{path}: add {source!r} or {target!r} to BOOK_LAYERS"
+        assert rank[target] < rank[source], f"{path.name}: {source} imports {target}, which is not below it"
+    import neuralcontrol as nc
+
+    library = [name for name in nc.__all__ if name != "__version__"]
+    assert not {"Results", "PAPER_VALUES", "COLORS", "use_book_style", "status_of", "STUDIES"} & set(library)
+    assert len(library) <= 110, f"{len(library)} public names: the library's namespace has grown past about 110"
+    top = sorted(p.name for p in (ROOT / "src" / "neuralcontrol").glob("*.py"))
+    assert len(top) <= 8, f"modules at the package top: {top}"
+
+
 def test_sections_build_on_the_library_without_solvers_or_optimisers_of_their_own():
     # the paper's instances and glue only: an ODE solver, an optimiser or a quadrature written here would be a
     # second home for what dynamics, baselines and training do
     import ast
 
     forbidden = ("torch.optim", "torchdiffeq", "scipy.optimize", "scipy.integrate")
-    for path in (ROOT / "src" / "neuralcontrol" / "sections").glob("*.py"):
+    for path in (ROOT / "src" / "neuralcontrol" / "book" / "sections").glob("*.py"):
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):
             if isinstance(node, (ast.Import, ast.ImportFrom)):

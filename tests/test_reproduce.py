@@ -9,8 +9,8 @@ import nbformat
 import pytest
 import yaml
 
-from neuralcontrol import reproduce as rp
-from neuralcontrol.results import ReproductionError
+from neuralcontrol.book import reproduce as rp
+from neuralcontrol.book.results import ReproductionError
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -45,8 +45,8 @@ def demo_project(tmp_path):
         nbformat.v4.new_markdown_cell("# demo"),
         nbformat.v4.new_code_cell("raise RuntimeError('the Colab cell must be skipped')",
                                   metadata={"tags": ["remove-cell", colab_setup.TAG]}),
-        nbformat.v4.new_code_cell("import matplotlib.pyplot as plt\nimport neuralcontrol as nc\n"
-                                  "results = nc.Results('mpc')\nresults.record('mpc.J10_optimal', 1.55)"),
+        nbformat.v4.new_code_cell("import matplotlib.pyplot as plt\nimport neuralcontrol as nc\nfrom neuralcontrol import book\n"
+                                  "results = book.Results('mpc')\nresults.record('mpc.J10_optimal', 1.55)"),
         nbformat.v4.new_code_cell("fig, ax = plt.subplots()\nax.plot([0, 1])\nnc.save_figure(fig, 'fig-demo')\n"
                                   "plt.show()\nprint('cwd', __import__('os').getcwd())"),
         nbformat.v4.new_code_cell("path = results.save()\nresults.records[0]['status']"),
@@ -104,7 +104,7 @@ def test_reproduce_compares_with_the_committed_results(tmp_path, monkeypatch):
 
 
 def nc_results(directory, value):
-    from neuralcontrol import Results
+    from neuralcontrol.book import Results
 
     results = Results("mpc", directory=directory)
     results.record("mpc.J10_optimal", value)

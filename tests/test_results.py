@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 import neuralcontrol as nc
-from neuralcontrol.results import (EXACT, PAPER_VALUES, RECORD_FIELDS, STATUSES, WALL_TIME, Reproduction,
+from neuralcontrol import book
+from neuralcontrol.book.results import (EXACT, PAPER_VALUES, RECORD_FIELDS, STATUSES, WALL_TIME, Reproduction,
                                   ReproductionError, compare_records)
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -20,11 +21,11 @@ from scorecard import is_timing, paper_order, result_anchor, robustness, scoreca
 
 
 def test_status_rule():
-    assert nc.status_of(None, 1.0, None) == "no paper value"
-    assert nc.status_of(23.07, 23.071, 0.005) == "reproduced"
-    assert nc.status_of(23.07, 23.08, 0.005) == "differs"
-    assert nc.status_of(1.0, 1.0, None) == "differs"  # a paper value without a tolerance is never "reproduced"
-    assert nc.status_of(1.0, float("nan"), 1.0) == "differs"
+    assert book.status_of(None, 1.0, None) == "no paper value"
+    assert book.status_of(23.07, 23.071, 0.005) == "reproduced"
+    assert book.status_of(23.07, 23.08, 0.005) == "differs"
+    assert book.status_of(1.0, 1.0, None) == "differs"  # a paper value without a tolerance is never "reproduced"
+    assert book.status_of(1.0, float("nan"), 1.0) == "differs"
 
 
 def test_registry_entries_are_complete():
@@ -37,13 +38,13 @@ def test_registry_entries_are_complete():
 
 
 def test_results_records_and_validates(tmp_path):
-    results = nc.Results("demo", directory=tmp_path)
+    results = book.Results("demo", directory=tmp_path)
     rec = results.record("inventory.dual_dp", 23.0712)
     assert rec["status"] == "reproduced" and rec["paper"] == 23.07
     assert results.record("inventory.dual_cdi", 24.53)["status"] == "differs"
     path = results.save()
     assert path == tmp_path / "demo.json"
-    assert [r["key"] for r in nc.load_results(tmp_path)] == ["inventory.dual_dp", "inventory.dual_cdi"]
+    assert [r["key"] for r in book.load_results(tmp_path)] == ["inventory.dual_dp", "inventory.dual_cdi"]
     with pytest.raises(ValueError, match="not in"):
         results.record("no.such_key", 1.0)
     with pytest.raises(ValueError, match="already recorded"):
@@ -54,16 +55,16 @@ def test_default_directory_is_results_at_the_book_root(tmp_path, monkeypatch):
     (tmp_path / "_toc.yml").write_text("root: intro\n")
     (tmp_path / "book").mkdir()
     monkeypatch.chdir(tmp_path / "book")  # notebooks run in book/
-    assert nc.Results("demo").path == tmp_path / "results" / "demo.json"
+    assert book.Results("demo").path == tmp_path / "results" / "demo.json"
 
 
 def test_validate_record_catches_a_status_that_does_not_follow():
     rec = {"key": "k", "quantity": "q", "paper": 10.0, "value": 12.0, "tolerance": 1.0,
            "status": "reproduced", "where": "§1"}
     with pytest.raises(ValueError, match="does not follow"):
-        nc.validate_record(rec)
+        book.validate_record(rec)
     with pytest.raises(ValueError, match="lacks"):
-        nc.validate_record({"key": "k"})
+        book.validate_record({"key": "k"})
 
 
 def committed_result_files():
@@ -81,7 +82,7 @@ def test_committed_results_are_well_formed():
             assert rec["status"] in STATUSES
             assert rec["key"] in PAPER_VALUES, f"{path.name}: {rec['key']} not in the registry"
             assert rec["notebook"] == path.stem
-            nc.validate_record(rec)  # the status follows from paper, value and tolerance
+            book.validate_record(rec)  # the status follows from paper, value and tolerance
 
 
 def test_every_section_notebook_has_a_results_file():
@@ -117,7 +118,7 @@ def test_results_files_match_what_their_notebooks_record():
 
 
 def test_the_scorecard_shows_every_record_in_the_papers_order_with_its_status_and_cell():
-    records = nc.load_results(RESULTS)
+    records = book.load_results(RESULTS)
     lines, counts = scorecard_table(records)
     rows = [line for line in lines if line.startswith("| ") and "result-" in line]
     assert len(rows) == len(records)  # each once: the results, then the wall times
@@ -141,10 +142,10 @@ def test_the_scorecard_shows_every_record_in_the_papers_order_with_its_status_an
 
 
 def test_the_scorecard_counts_the_seeds_that_meet_each_trained_claim():
-    from neuralcontrol.sections.studies import STUDIES
-    from neuralcontrol.sections.study_views import within
+    from neuralcontrol.book.studies import STUDIES
+    from neuralcontrol.book.views import within
 
-    records = [r for r in nc.load_results(RESULTS) if not is_timing(r)]
+    records = [r for r in book.load_results(RESULTS) if not is_timing(r)]
     seeds = robustness()
     assert set(seeds) == {key for study in STUDIES.values() for key in study.scorecard}
     lines, _ = scorecard_table(records, seeds)
@@ -157,7 +158,7 @@ def test_the_scorecard_counts_the_seeds_that_meet_each_trained_claim():
 
 
 def test_every_difference_on_the_scorecard_gives_its_reason():
-    for rec in nc.load_results(RESULTS):
+    for rec in book.load_results(RESULTS):
         if rec["status"] == "differs":
             assert PAPER_VALUES[rec["key"]].why_differs or rec["note"], f"{rec['key']} differs without a reason"
 
@@ -194,7 +195,7 @@ def test_reproduction_tolerance_rule():
 
 
 def records_with(values: dict) -> list[dict]:
-    results = nc.Results("demo", directory="/nonexistent")
+    results = book.Results("demo", directory="/nonexistent")
     for key, value in values.items():
         results.record(key, value)
     return results.records
@@ -225,11 +226,11 @@ def test_compare_records_catches_a_missing_key_and_a_changed_status():
 
 def test_saving_under_the_gate_compares_with_the_committed_results(tmp_path, monkeypatch):
     committed, gate = tmp_path / "committed", tmp_path / "gate"
-    first = nc.Results("mpc", directory=committed)
+    first = book.Results("mpc", directory=committed)
     first.record("mpc.J10_nodec", 1.5583617947239874)
     first.save()
     monkeypatch.setenv("NEURALCONTROL_COMPARE", str(committed))
-    again = nc.Results("mpc", directory=gate)
+    again = book.Results("mpc", directory=gate)
     again.record("mpc.J10_nodec", 1.5583617950503303)  # another CPU's training path: 2e-10
     again.save()
     report = json.loads((gate / "reproduction" / "mpc.json").read_text())
@@ -238,7 +239,7 @@ def test_saving_under_the_gate_compares_with_the_committed_results(tmp_path, mon
     with pytest.raises(ReproductionError, match="bit for bit"):
         again.save()
     monkeypatch.setenv("NEURALCONTROL_STRICT", "0")
-    other = nc.Results("mpc", directory=gate)
+    other = book.Results("mpc", directory=gate)
     other.record("mpc.J10_nodec", 1.5590)  # another learning rate
     with pytest.raises(ReproductionError, match="mpc.J10_nodec: committed 1.5583617947239874, now 1.559"):
         other.save()
@@ -251,14 +252,14 @@ def test_a_damaged_results_file_is_named(tmp_path):
     path = tmp_path / "mpc.json"
     path.write_text("[{")
     with pytest.raises(ValueError, match="mpc.json: not a results file"):
-        nc.results.read_records(path)
+        book.results.read_records(path)
     path.write_text('{"key": 1}')
     with pytest.raises(ValueError, match="list of records"):
-        nc.results.read_records(path)
+        book.results.read_records(path)
 
 
 def test_a_results_table_shows_each_description_whole():
-    results = nc.Results("mpc")
+    results = book.Results("mpc")
     results.record("mpc.J10_mpc_slsqp", 1.9)
     quantity = PAPER_VALUES["mpc.J10_mpc_slsqp"].quantity
     assert len(quantity) > 50  # longer than pandas' default column width

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 
 import neuralcontrol as nc
-from neuralcontrol.plotting import schematics
+from neuralcontrol.book import schematics
 
 # function, number of panels (axes), labels that must appear among the figure's texts
 CASES = [

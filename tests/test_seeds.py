@@ -9,12 +9,12 @@ import torch
 from torch import nn
 
 import neuralcontrol as nc
-from neuralcontrol.sections import beverton_holt as bh
-from neuralcontrol.sections import block_move as bm
-from neuralcontrol.sections import inventory as inv
-from neuralcontrol.sections import kuramoto as ku
-from neuralcontrol.sections import mpc
-from neuralcontrol.sections import predator_prey as pp
+from neuralcontrol.book.sections import beverton_holt as bh
+from neuralcontrol.book.sections import block_move as bm
+from neuralcontrol.book.sections import inventory as inv
+from neuralcontrol.book.sections import kuramoto as ku
+from neuralcontrol.book.sections import mpc
+from neuralcontrol.book.sections import predator_prey as pp
 
 
 def disturbed(value: int):
@@ -79,7 +79,7 @@ def test_train_rejects_what_is_neither_a_model_nor_a_factory():
 
 def test_beverton_holt_nnc():
     config = bh.NNCConfig(epochs=20, bias_init=None)  # PyTorch's random initialisation
-    a, b = twice(lambda: bh.train_nnc(bh.Setup(), config, seed=5))
+    a, b = twice(lambda: bh.train_nnc(bh.Setup(config=config), seed=5))
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
 
 
@@ -88,7 +88,7 @@ def test_block_move_with_a_random_initialisation():
     build = lambda: setup.controller(2, 4, "ELU", init="kaiming", bound="sigmoid")  # noqa: E731
     a, b = twice(lambda: bm.train_nodec(setup, build, epochs=3, lr=0.1, seed=1))
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
-    tables = twice(lambda: bm.mu_sweep(setup, [1e-3], epochs=2, lr=0.1, seed=1))
+    tables = twice(lambda: bm.mu_sweep(bm.Setup(points=11, mus=(1e-3,), epochs=2), seed=1))
     assert tables[0].equals(tables[1])
 
 
@@ -99,8 +99,8 @@ def test_inventory_nnc():
 
 
 def test_mpc_nodec():
-    problem = mpc.Setup(points=11, rtol=1e-6, atol=1e-8)
-    a, b = twice(lambda: mpc.train_nodec(problem, epochs=(2, 2), lr=0.1, seed=4)[2])
+    problem = mpc.Setup(points=11, rtol=1e-6, atol=1e-8, epochs=(2, 2))
+    a, b = twice(lambda: mpc.train_nodec(problem, seed=4)[2])
     assert a.history == b.history and same(parameters(a.best_model), parameters(b.best_model))
 
 
@@ -110,10 +110,7 @@ def test_kuramoto_nodec():
 
 
 def test_predator_prey_training():
-    abm = nc.PredatorPreyABM(12, initial_prey=30, initial_predators=10)
-    bank = abm.init(2, seed=0)
-    abm.run(bank, 5)
-    targets = torch.tensor([30.0, 5.0], dtype=torch.float64)
-    A = torch.eye(2, dtype=torch.float64)
-    a, b = twice(lambda: pp.train_removal(abm, bank, A, targets, steps=4, last=2, epochs=3, lr=0.05, seed=1))
-    assert a[0].history == b[0].history and a[1] == b[1]
+    setup = pp.Setup(L=12, initial_prey=30, initial_predators=10, free_steps=10, controlled_steps=4, last=2,
+                     train_replicas=2, fit_start=2, epochs=3, average_last=2, test_instances=2)
+    a, b = twice(lambda: pp.experiment(1, setup))
+    assert a.fit.history == b.fit.history and a.reached == b.reached and a.values() == b.values()

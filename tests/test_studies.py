@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 from neuralcontrol.studies import RECORD_KEYS, DamagedRecords, Study, load_records, run_study, stale_studies, \
+    verification_seeds, verify_studies, \
     study_table
 
 import study_fixture
@@ -125,6 +126,7 @@ def test_records_from_other_code_are_flagged_stale(tmp_path):
     assert "1 of 2 records" in stale_studies({"tiny": TINY}, tmp_path)["tiny"]
     table = study_table({"tiny": TINY}, tmp_path)
     assert bool(table.loc["tiny", "stale"]) and table.loc["tiny", "within"] == 2
+    assert table.loc["tiny", "records"] == "1 of 2 from older code than the current"
 
 
 def test_the_code_hash_ignores_docstrings_and_comments_but_not_code(tmp_path, monkeypatch):
@@ -176,3 +178,69 @@ def test_bad_input_is_refused_before_any_work(tmp_path):
     with pytest.raises(ValueError, match="depends"):
         Study("x", study_fixture.run_tiny, 2, ("no_such_module",), "value", bool, "", "none")
     assert not list(tmp_path.iterdir())
+
+
+def _rehash(path: Path, new_hash: str) -> None:
+    path.write_text("".join(json.dumps(dict(r, code_hash=new_hash), sort_keys=True) + "\n" for r in _lines(path)))
+
+
+def test_verification_seeds_spread_over_the_stored_ones_and_skip_seed_0():
+    assert verification_seeds(range(10), 2) == [3, 7]
+    assert verification_seeds(range(20), 2) == [7, 13]
+    assert verification_seeds(range(20), 3) == [5, 10, 15]
+    assert verification_seeds([0, 1], 2) == [1] and verification_seeds([0], 2) == [0]
+    with pytest.raises(ValueError, match="k must be"):
+        verification_seeds(range(10), 0)
+
+
+def test_records_that_reproduce_are_restamped_with_the_current_code(tmp_path):
+    run_study(TINY, tmp_path, workers=1, progress=False)
+    path = tmp_path / "tiny.jsonl"
+    before = load_records("tiny", tmp_path)
+    _rehash(path, "0123456789abcdef")  # records from "other code" whose values the current code reproduces
+    assert "tiny" in stale_studies({"tiny": TINY}, tmp_path)
+    table = verify_studies([TINY], tmp_path, k=2, workers=1, progress=False)
+    assert table.loc["tiny", "outcome"] == "verified" and table.loc["tiny", "seeds re-run"] == "2 4"
+    assert table.loc["tiny", "largest change"] == 0.0
+    assert stale_studies({"tiny": TINY}, tmp_path) == {}
+    after = load_records("tiny", tmp_path)
+    values = ["value", "square", "pair", "wall_s", "commit", "seed"]
+    pd.testing.assert_frame_equal(before[values], after[values])  # values and their provenance untouched
+    stamps = [r["verified"] for r in _lines(path)]
+    assert all(s["seeds"] == [2, 4] and s["code_hash"] == TINY.code_hash for s in stamps)
+    assert (after["verified"] == stamps[0]["commit"]).all()
+    # current records need no re-run
+    assert verify_studies([TINY], tmp_path, workers=1, progress=False).loc["tiny", "outcome"] == "current"
+
+
+def test_records_that_do_not_reproduce_are_set_aside_and_the_study_rerun(tmp_path):
+    run_study(TINY, tmp_path, workers=1, progress=False)
+    path = tmp_path / "tiny.jsonl"
+    records = _lines(path)
+    for r in records:
+        r["code_hash"] = "0123456789abcdef"
+        if r["seed"] == 4:
+            r["values"]["square"] *= 1.01  # the code now computes another value for a re-run seed
+    path.write_text("".join(json.dumps(r, sort_keys=True) + "\n" for r in records))
+    kept = verify_studies([TINY], tmp_path, k=2, workers=1, progress=False, rerun=False)
+    assert kept.loc["tiny", "outcome"].startswith("stale (square: stored 16.16")
+    assert path.read_text() == "".join(json.dumps(r, sort_keys=True) + "\n" for r in records)  # left as it was
+    table = verify_studies([TINY], tmp_path, k=2, workers=1, progress=False)
+    assert table.loc["tiny", "outcome"].endswith("; rerun")
+    assert (tmp_path / "tiny.superseded.jsonl").read_text().count("\n") == 6
+    fresh = load_records("tiny", tmp_path)
+    assert list(fresh["seed"]) == list(range(6)) and set(fresh["code_hash"]) == {TINY.code_hash}
+    assert list(fresh["square"]) == [float(s * s) for s in range(6)]
+
+
+def test_a_run_can_be_named_by_its_import_path_and_return_an_object_with_values():
+    by_path = Study("tiny", "study_fixture:run_tiny", seeds=2, depends=("studies",), headline="value",
+                    within=lambda v: True, claim="-", section="none")
+    assert by_path.function is study_fixture.run_tiny and by_path.code_hash == TINY.code_hash
+    assert by_path.values(3) == {"value": 1.5, "square": 9.0, "pair": [3.0, 1.0]}
+    with pytest.raises(ValueError, match="cannot be imported"):
+        Study("x", "study_fixture:no_such_function", seeds=2, depends=("studies",), headline="value",
+              within=lambda v: True, claim="-", section="none").function
+    with pytest.raises(ValueError, match="run must be a function"):
+        Study("x", "no colon", seeds=2, depends=("studies",), headline="value", within=lambda v: True, claim="-",
+              section="none")

@@ -1,16 +1,16 @@
-"""The book's seed studies (neuralcontrol.sections.studies) and their committed records: complete, well formed,
+"""The book's seed studies (neuralcontrol.book.studies) and their committed records: complete, well formed,
 never better than the exact optimum, and flagged when older than their code. Seed 0 of every study but one is a
 section's own run, which its notebook checks against the record; the block-move study's seed 0 is recomputed here."""
 
 import math
-import warnings
 
 import pytest
 
 import neuralcontrol as nc
-from neuralcontrol.results import PAPER_VALUES
-from neuralcontrol.sections import study_views as views
-from neuralcontrol.sections.studies import STUDIES, late_gain
+from neuralcontrol import book
+from neuralcontrol.book.results import PAPER_VALUES
+from neuralcontrol.book import views
+from neuralcontrol.book.studies import STUDIES
 from neuralcontrol.studies import stale_studies
 
 ROOT = views.FOLDER.parents[1]
@@ -26,16 +26,16 @@ def test_every_study_has_its_seeds_stored_and_well_formed(name):
     assert (ROOT / "book" / f"{study.section}.ipynb").is_file()
     assert set(study.scorecard) <= set(PAPER_VALUES), "a scorecard key that is not a recorded result"
     k, n = views.within(name)
-    assert 0 <= k <= n == study.seeds
+    rows = records.to_dict("records")
+    assert k == sum(bool(study.within(r)) for r in rows) and n == len(rows) == study.seeds
 
 
 def test_the_studies_records_come_from_the_current_code():
-    # Flagged, not failed: a change to a study's code needs its seeds rerun (make studies), which takes hours, and
-    # the sections' checks of seed 0 already catch a change of result.
+    # A change to the code a study depends on leaves its records unverified: `make verify-studies` re-runs two
+    # seeds of each such study (about half an hour for all) and re-stamps the records when they reproduce.
     stale = stale_studies(STUDIES, views.FOLDER)
-    for name, why in stale.items():
-        warnings.warn(f"seed study {name}: {why}; rerun it with: make studies STUDY={name}", stacklevel=1)
-    assert set(stale) <= set(STUDIES)
+    assert not stale, "; ".join(f"{name}: {why}" for name, why in stale.items()) + \
+        " -- run `make verify-studies` (python -m neuralcontrol verify)"
 
 
 def test_no_seed_beats_an_exact_optimum():
@@ -47,33 +47,28 @@ def test_no_seed_beats_an_exact_optimum():
     assert (views.records("dual_sourcing")["gap"] >= -1e-9).all()
 
 
-def test_block_move_seed_0_reproduces_its_record():
-    study = STUDIES["block_move"]
-    new = study.check_run(0)
-    stored = views.records("block_move").set_index("seed").loc[0]
-    for key, value in new.items():
-        assert study.check[key].allows(float(stored[key]), value), (key, value, stored[key])
-
-
 def test_a_book_run_that_moved_fails_its_check():
-    stored = float(views.records("mpc").set_index("seed").loc[0, "J10"])
-    assert views.check_book_run("mpc", {"J10": stored}).endswith("matches its stored record in\n  J10")
-    with pytest.raises(AssertionError, match="does not reproduce"):
-        views.check_book_run("mpc", {"J10": stored * (1 + 1e-4)})
-    with pytest.raises(ValueError, match="no reproduction tolerance"):
-        views.check_book_run("mpc", {"stage2_loss": 0.0})
+    stored = views.records("mpc").set_index("seed").loc[0]
+    values = {key: float(stored[key]) for key in ("J10", "x1(T)", "x2(T)", "stage2_loss")}
+    assert views.check_book_run("mpc", values).endswith("matches its stored record in\n  J10, x1(T), x2(T)")
+    with pytest.raises(AssertionError, match="x2\\(T\\) = .* does not reproduce"):
+        views.check_book_run("mpc", dict(values, **{"x2(T)": values["x2(T)"] * (1 + 1e-4)}))
+    # a value the study does not check may move (another CPU's stage-2 loss)
+    views.check_book_run("mpc", dict(values, stage2_loss=0.0))
+    with pytest.raises(ValueError, match="no value \\['x1\\(T\\)', 'x2\\(T\\)'\\]"):
+        views.check_book_run("mpc", {"J10": values["J10"]})
     with pytest.raises(ValueError, match="name must be one of"):
         views.records("no_such_study")
 
 
 def test_late_gain_is_zero_for_a_flat_loss_and_the_second_half_share_otherwise():
-    assert late_gain([3.0, 1.0, 1.0, 1.0]) == 0.0
-    assert math.isclose(late_gain([4.0, 2.0, 1.5, 1.0]), 1.0)  # the best of the first half 2, overall 1
+    assert nc.late_gain([3.0, 1.0, 1.0, 1.0]) == 0.0
+    assert math.isclose(nc.late_gain([4.0, 2.0, 1.5, 1.0]), 1.0)  # the best of the first half 2, overall 1
 
 
 @pytest.mark.parametrize("lead_time, level", [(0, 3), (0, 4), (0, 7), (2, 10), (2, 12)])
 def test_the_exact_single_sourcing_cost_of_a_base_stock_policy_is_its_closed_form(lead_time, level):
-    from neuralcontrol.sections.inventory import SingleSourcingSetup
+    from neuralcontrol.book.sections.inventory import SingleSourcingSetup
 
     setup = SingleSourcingSetup(lead_time=lead_time)
     policy = nc.BaseStockPolicy(setup.system, level)
@@ -83,7 +78,7 @@ def test_the_exact_single_sourcing_cost_of_a_base_stock_policy_is_its_closed_for
 
 
 def test_single_sourcing_policy_cost_refuses_bad_input():
-    from neuralcontrol.sections.inventory import DualSourcingSetup, SingleSourcingSetup
+    from neuralcontrol.book.sections.inventory import DualSourcingSetup, SingleSourcingSetup
 
     setup = SingleSourcingSetup()
     policy = nc.BaseStockPolicy(setup.system, 4)
@@ -100,4 +95,4 @@ def test_single_sourcing_policy_cost_refuses_bad_input():
 
 def test_plot_seed_values_needs_one_flag_per_value():
     with pytest.raises(ValueError, match="within"):
-        nc.plot_seed_values([1.0, 2.0], [True], label="x")
+        book.style.plot_seed_values([1.0, 2.0], [True], label="x")

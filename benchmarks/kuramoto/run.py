@@ -7,6 +7,7 @@ open lattices with the n = 2500 experiment's settings (T = 0.5, K = 0.1 K*, seed
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -18,7 +19,7 @@ import torch
 from tqdm import tqdm
 
 import neuralcontrol
-from neuralcontrol.sections import kuramoto as ku
+from neuralcontrol.book.sections import kuramoto as ku
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # benchmarks/machine.py
 from machine import LOAD_WARNING, cpu_model  # noqa: E402
@@ -35,11 +36,12 @@ def main():
     start = time.perf_counter()
     rows = []
     for side in tqdm(sides, desc="lattices", file=sys.stderr):
-        instance = ku.Setup(rows=side, cols=side, T=0.5, K_factor=0.1, seed=1)
-        comparison = ku.compare_methods(instance, repeats=repeats, reference_repeats=reference_repeats,
-                                        nodecs={"NODEC": {}})
+        # the section's comparison on a side x side lattice, everything else as the section's Setup has it
+        setup = ku.Setup(instance=dataclasses.replace(ku.Setup().instance, rows=side, cols=side), repeats=repeats,
+                         reference_repeats=reference_repeats)
+        comparison = ku.compare_methods(setup, ku.experiment(0, setup), reference_net=False)
         for row in comparison.table.to_dict("records"):
-            rows.append({"n": instance.n, **{k: (None if v != v else v) for k, v in row.items()}})
+            rows.append({"n": setup.instance.n, **{k: (None if v != v else v) for k, v in row.items()}})
     wall = time.perf_counter() - start
     record = {"date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
               "command": "bash benchmarks/kuramoto/run.sh" + (" --quick" if args.quick else ""),

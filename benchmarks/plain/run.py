@@ -28,8 +28,8 @@ from machine import cpu_model  # noqa: E402
 
 import neuralcontrol as nc  # noqa: E402
 from neuralcontrol.baselines.inventory import _cdi_grid  # noqa: E402
-from neuralcontrol.sections import beverton_holt as bh  # noqa: E402
-from neuralcontrol.sections import mpc  # noqa: E402
+from neuralcontrol.book.sections import beverton_holt as bh  # noqa: E402
+from neuralcontrol.book.sections import mpc  # noqa: E402
 from neuralcontrol.studies import provenance  # noqa: E402
 
 

@@ -19,7 +19,7 @@ import time
 import torch
 
 import neuralcontrol as nc
-from neuralcontrol.sections import predator_prey as pp
+from neuralcontrol.book.sections import predator_prey as pp
 
 
 def timed_run(abm, replicas, steps, seed):

@@ -15,8 +15,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from machine import cpu_model  # noqa: E402
 
-from neuralcontrol.sections import study_views as views  # noqa: E402
-from neuralcontrol.sections.studies import STUDIES  # noqa: E402
+from neuralcontrol.book import views  # noqa: E402
+from neuralcontrol.book.studies import STUDIES  # noqa: E402
 from neuralcontrol.studies import load_records, provenance, run_study  # noqa: E402
 
 STUDY = "beverton_holt"

@@ -18,7 +18,7 @@ from docutils import nodes
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
-from neuralcontrol.results import PAPER_VALUES, STATUSES, load_results, validate_record
+from neuralcontrol.book.results import PAPER_VALUES, STATUSES, load_results, validate_record
 
 RECORD_CALL = re.compile(r"""\.record\(\s*["']([^"']+)["']""")
 
@@ -56,9 +56,9 @@ def is_timing(record: dict) -> bool:
 
 def robustness() -> dict[str, str]:
     """Result key -> ``"k of N"``: of the stored seeds of the study that covers the result, how many meet the
-    paper's claim (``neuralcontrol.sections.study_views``); results without a study are not in it."""
-    from neuralcontrol.sections.studies import STUDIES
-    from neuralcontrol.sections.study_views import within
+    paper's claim (``neuralcontrol.book.views``); results without a study are not in it."""
+    from neuralcontrol.book.studies import STUDIES
+    from neuralcontrol.book.views import within
 
     out = {}
     for name, study in STUDIES.items():
@@ -140,15 +140,24 @@ class ScorecardDirective(SphinxDirective):
 
 
 def _label_recording_cells(app, doctree) -> None:
-    """Give each notebook cell that records a result the label of that result."""
+    """Give each notebook cell that records a result the label of that result. The cell's code is read from the
+    notebook itself: a recording cell whose input the page hides (``remove-input``) shows only its output."""
+    import json
+    from pathlib import Path
+
     docname = app.env.docname
     std = app.env.get_domain("std")
     title = next(iter(doctree.findall(nodes.title)), None)
     title = title.astext() if title is not None else docname
+    path = Path(app.env.doc2path(docname))
+    cells = json.loads(path.read_text())["cells"] if path.suffix == ".ipynb" else None
     for cell in doctree.findall(nodes.container):
         if "cell" not in cell.get("classes", []):
             continue
-        source = "\n".join(block.astext() for block in cell.findall(nodes.literal_block))
+        if cells is not None and isinstance(cell.get("cell_index"), int):
+            source = "".join(cells[cell["cell_index"]]["source"])
+        else:
+            source = "\n".join(block.astext() for block in cell.findall(nodes.literal_block))
         for key in RECORD_CALL.findall(source):
             label = result_anchor(key)
             if label not in cell["ids"]:

@@ -10,7 +10,9 @@ Two implementations that must agree: :func:`puncc_intervals` goes through PUNCC'
 quantile per output: PUNCC's multi-output default would pool every step into one), and
 :func:`conformal_intervals` is one vectorised sort, the library's fast path. The weighted variant for a
 single time series (Barber et al. 2023) is :func:`weighted_conformal_quantile`, with the paper's
-geometric weights from :func:`geometric_weights`.
+geometric weights from :func:`geometric_weights`. Coverage: :func:`coverage` of one set of intervals,
+:func:`repeated_coverage` over fresh calibration and test sets, and :func:`binomial_band`, the spread that
+coverage estimate has when the guarantee holds.
 """
 
 from __future__ import annotations
@@ -21,10 +23,11 @@ from numbers import Real
 
 import numpy as np
 
-from ._checks import check_positive_int
+from ._checks import check_positive, check_positive_int
 
 __all__ = ["conformal_rank", "conformal_quantile", "conformal_intervals", "puncc_intervals",
-           "geometric_weights", "barber_normalise", "weighted_conformal_quantile", "coverage"]
+           "geometric_weights", "barber_normalise", "weighted_conformal_quantile", "coverage",
+           "repeated_coverage", "binomial_band"]
 
 
 def _check_alpha(alpha) -> float:
@@ -149,3 +152,52 @@ def coverage(samples, lower, upper) -> tuple[np.ndarray, float]:
     samples = np.asarray(samples, dtype=np.float64)
     inside = (samples >= lower) & (samples <= upper)
     return inside.mean(0), float(inside.reshape(len(samples), -1).all(1).mean())
+
+
+def repeated_coverage(prediction, draw, alpha: float, *, repeats: int, calibration: int, test: int):
+    """Coverage of fresh test samples by intervals from fresh calibration sets, ``repeats`` times: in each
+    repetition ``draw(calibration)`` samples give the intervals (:func:`conformal_intervals` around
+    ``prediction``), then ``draw(test)`` samples are scored (:func:`coverage`). ``draw(n)`` returns ``n`` new
+    samples ``(n, *prediction.shape)``.
+
+    Returns the per-entry coverage averaged over the repetitions (``prediction.shape``), and each repetition's
+    coverage over all entries and its simultaneous coverage (both ``(repeats,)``)."""
+    alpha = _check_alpha(alpha)
+    repeats = check_positive_int(repeats, "repeats")
+    calibration = check_positive_int(calibration, "calibration")
+    test = check_positive_int(test, "test")
+    if not callable(draw):
+        raise ValueError(f"draw must be a function of the number of samples, got {type(draw).__name__}")
+    per_entry, overall, simultaneous = [], [], []
+    for _ in range(repeats):
+        lower, upper = conformal_intervals(prediction, draw(calibration), alpha)
+        entry, whole = coverage(draw(test), lower, upper)
+        per_entry.append(entry)
+        overall.append(float(entry.mean()))
+        simultaneous.append(whole)
+    return np.mean(per_entry, axis=0), np.array(overall), np.array(simultaneous)
+
+
+def binomial_band(n_calibration: int, alpha: float, n_test: int, repeats: int, z: float = 4.0) -> tuple[float, float, float]:
+    """The expected coverage of a split-conformal interval and a ``z``-standard-deviation band for its estimate
+    from :func:`repeated_coverage` at one entry: the share of ``n_test`` test points covered, averaged over
+    ``repeats`` independent calibration sets of ``n_calibration`` exchangeable samples.
+
+    Given its calibration set an interval covers a new point with probability ``C ~ Beta(k, n + 1 - k)``
+    (``k`` the :func:`conformal_rank`, ``n = n_calibration``), mean ``m = k / (n + 1)``, and the covered test
+    points are ``Binomial(n_test, C)``: one set's share has variance
+    ``Var C + (m (1 - m) - Var C) / n_test`` (a beta-binomial share), the average over the sets that over
+    ``repeats``. Returns ``(m, m - z sd, m + z sd)``."""
+    alpha = _check_alpha(alpha)
+    n = check_positive_int(n_calibration, "n_calibration")
+    n_test = check_positive_int(n_test, "n_test")
+    repeats = check_positive_int(repeats, "repeats")
+    z = check_positive(z, "z")
+    k = conformal_rank(n, alpha)
+    if k > n:
+        raise ValueError(f"n_calibration = {n} cannot give a {1 - alpha:.3g} interval (needs n >= "
+                         f"{math.ceil(1 / alpha - 1)}): it is infinite and covers every point")
+    mean = k / (n + 1)
+    beta_var = k * (n + 1 - k) / ((n + 1) ** 2 * (n + 2))
+    sd = math.sqrt((beta_var + (mean * (1 - mean) - beta_var) / n_test) / repeats)
+    return mean, mean - z * sd, mean + z * sd

@@ -1,4 +1,5 @@
-"""The finite-horizon cost of the paper's Eq. (2), defined once for every discrete-time section.
+"""The costs every section shares: the finite-horizon cost of the paper's Eq. (2) for discrete time, its
+continuous-time form (Eq. 24), and the control energy ``int u^2 dt`` that several of the paper's costs contain.
 
     J[{x_k}, {u_k}] = sum_{k=0}^{T-1} L(x_k, u_k, k) + V(x_T)
 
@@ -9,11 +10,12 @@ from __future__ import annotations
 
 from typing import Callable, Optional
 
+import numpy as np
 import torch
 
 from ._checks import check_positive_int
 
-__all__ = ["FiniteHorizonCost", "ContinuousCost"]
+__all__ = ["FiniteHorizonCost", "ContinuousCost", "control_energy"]
 
 RunningCost = Callable[[torch.Tensor, torch.Tensor, int], torch.Tensor]
 TerminalCost = Callable[[torch.Tensor], torch.Tensor]
@@ -103,3 +105,56 @@ class ContinuousCost:
         if self.terminal is not None:
             J = J + self.terminal(x[-1])
         return J
+
+
+def control_energy(u, t=None, *, dt: Optional[float] = None, widths=None, rule: str = "trapezoid", dim: int = 0):
+    """The control energy ``int u^2 dt`` of a control ``u`` (a tensor or an array), in one of three forms:
+
+    - ``dt``: a piecewise-constant control, ``u_k`` held for ``dt`` on every step: ``dt * sum u_k^2`` (exact);
+    - ``widths``: the same with its own width per step (broadcast against ``u``): ``sum u_k^2 w_k`` (exact);
+    - ``t``: a control sampled on the grid ``t`` along ``dim``, integrated by the trapezoidal rule (error
+      ``O(h^2)``) or, with ``rule="simpson"``, Simpson's rule (``O(h^4)``, through scipy).
+
+    Every element is summed (all controls, all members of a batch). A tensor gives a 0-d tensor that
+    carries gradients (Simpson's rule: a float); an array gives a float. The paper's ``J10 = 4 int u^2 dt``
+    and the Kuramoto and MPC energies are this with their factors.
+    """
+    given = [name for name, value in (("t", t), ("dt", dt), ("widths", widths)) if value is not None]
+    if len(given) != 1:
+        raise ValueError(f"give exactly one of t (a sampled control), dt or widths (a piecewise-constant one), "
+                         f"got {given or 'none'}")
+    if rule not in ("trapezoid", "simpson"):
+        raise ValueError(f"rule must be 'trapezoid' or 'simpson', got {rule!r}")
+    tensor = torch.is_tensor(u)
+    if not tensor:
+        u = np.asarray(u, dtype=float)
+    if dt is not None:
+        energy = (u ** 2).sum() * dt
+    elif widths is not None:
+        energy = (u ** 2 * widths).sum()
+    elif rule == "simpson":
+        from scipy.integrate import simpson
+
+        values = (u.detach().cpu().numpy() if tensor else u) ** 2
+        grid = t.detach().cpu().numpy() if torch.is_tensor(t) else np.asarray(t, dtype=float)
+        if grid.ndim != 1 or grid.shape[0] != values.shape[dim]:
+            raise ValueError(f"t must be 1-D with one point per sample of u along dim {dim}, got {grid.shape} "
+                             f"for u {values.shape}")
+        energy = simpson(values, x=grid, axis=dim)
+        return float(np.sum(energy))
+    else:
+        if tensor:
+            grid = t if torch.is_tensor(t) else torch.as_tensor(t, dtype=u.dtype)
+            if grid.dim() != 1 or grid.shape[0] != u.shape[dim]:
+                raise ValueError(f"t must be 1-D with one point per sample of u along dim {dim}, got "
+                                 f"{tuple(grid.shape)} for u {tuple(u.shape)}")
+            energy = torch.trapezoid(u ** 2, grid.to(u), dim=dim)
+        else:
+            grid = np.asarray(t, dtype=float)
+            if grid.ndim != 1 or grid.shape[0] != u.shape[dim]:
+                raise ValueError(f"t must be 1-D with one point per sample of u along dim {dim}, got {grid.shape} "
+                                 f"for u {u.shape}")
+            energy = np.trapezoid(u ** 2, grid, axis=dim) if hasattr(np, "trapezoid") else np.trapz(u ** 2, grid, axis=dim)
+        energy = energy.sum() if energy.ndim else energy
+    return energy if tensor else float(energy)
+

@@ -18,6 +18,7 @@ library code the study depends on (:func:`code_hash`, docstrings and comments le
 from __future__ import annotations
 
 import ast
+import contextlib
 import fcntl
 import hashlib
 import json
@@ -37,8 +38,9 @@ import pandas as pd
 
 from ._checks import check_positive_int
 
-__all__ = ["Study", "RECORD_KEYS", "run_study", "load_records", "study_table", "code_hash", "stale_studies",
-           "provenance", "DamagedRecords"]
+__all__ = ["Study", "Reproduction", "RECORD_KEYS", "run_study", "load_records", "study_table", "code_hash", "stale_studies",
+           "provenance", "DamagedRecords", "verify_studies", "verification_seeds",
+           "records_origin"]
 
 PACKAGE = Path(__file__).resolve().parent
 #: The fields of every record and their types (``values``: value name -> a finite float or a list of them).
@@ -47,14 +49,59 @@ RECORD_KEYS = {"study": str, "seed": int, "values": dict, "wall_s": float, "code
 
 
 @dataclass(frozen=True)
+class Reproduction:
+    """How far re-executing a notebook on another machine may move a recorded value: the *reproduction
+    tolerance*, separate from the paper tolerance (how far the value may sit from the paper's).
+
+    A value ``new`` reproduces the committed ``old`` when ``|new - old| <= max(abs, rel * |old|)``. Another
+    CPU (AVX-512, AVX2 or generic kernels, another BLAS path, another thread count) changes floating-point
+    rounding; exact and closed-form answers then move in their last digits, trained results along their
+    whole training path. ``compared=False`` is for wall times, which measure the machine.
+    """
+
+    rel: float = 0.0
+    abs: float = 0.0
+    reason: str = ""
+    compared: bool = True
+
+    def __post_init__(self):
+        for name in ("rel", "abs"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if not self.reason:
+            raise ValueError("reason must say why the tolerance is what it is")
+
+    def allows(self, old: float, new: float) -> bool:
+        """Whether ``new`` reproduces ``old`` (always, when the value is not compared)."""
+        if not self.compared:
+            return True
+        if not (math.isfinite(old) and math.isfinite(new)):
+            return old == new or (math.isnan(old) and math.isnan(new))
+        return abs(new - old) <= max(self.abs, self.rel * abs(old))
+
+    def describe(self) -> str:
+        """``"exact"``, ``"rel 1e-06"``, ``"abs 0.001"``, ``"rel 1e-06 or abs 2e-06"`` or ``"not compared"``."""
+        if not self.compared:
+            return "not compared"
+        if not self.rel and not self.abs:
+            return "exact"
+        parts = [f"rel {self.rel:.0e}"] if self.rel else []
+        return " or ".join(parts + ([f"abs {self.abs:g}"] if self.abs else []))
+
+
+#: Float64 arithmetic whose result changes across CPUs by rounding alone.
+@dataclass(frozen=True)
 class Study:
     """One trained result studied over seeds.
 
     Args:
         name: the file stem of its records (``results/studies/<name>.jsonl``).
         run: ``run(seed)`` trains with that seed, everything else fixed, and returns ``{value: number}``
-            (numbers or lists of numbers). Must be importable by name (a module-level function), as Dask
-            workers import it.
+            (numbers or lists of numbers), or an object whose ``values()`` method returns that (a section's
+            experiment result). A module-level function, or its import path ``"package.module:function"``
+            (imported when first used, so a registry can name experiments without importing them). Dask
+            workers import it by name.
         seeds: how many seeds the study stores by default.
         depends: the package's modules the result depends on (``"training"``, ``"sections.mpc"``, a
             subpackage for all its files); their code, and that of ``run`` with the functions and constants it
@@ -65,7 +112,7 @@ class Study:
         paper: the paper's value of ``headline``, where it gives one.
         check: the values CI recomputes for seed 0, each with its reproduction tolerance (an object whose
             ``allows(stored, new)`` says whether ``new`` reproduces ``stored``, such as a
-            :class:`neuralcontrol.results.Reproduction`).
+            :class:`Reproduction`).
         section: the notebook that shows the study.
         scorecard: the recorded results (``PAPER_VALUES`` keys) whose robustness the study measures.
         band: the paper's tolerance around ``paper`` as ``(low, high)``, for the plot.
@@ -75,7 +122,7 @@ class Study:
     """
 
     name: str
-    run: Callable[[int], Mapping[str, object]]
+    run: Callable[[int], object] | str
     seeds: int
     depends: tuple[str, ...]
     headline: str
@@ -90,14 +137,40 @@ class Study:
     check_run: Optional[Callable[[int], Mapping[str, object]]] = None
 
     @property
+    def function(self) -> Callable[[int], object]:
+        """``run`` itself, imported when it was given as ``"package.module:function"``."""
+        if callable(self.run):
+            return self.run
+        import importlib
+
+        module, _, attribute = self.run.partition(":")
+        try:
+            return getattr(importlib.import_module(module), attribute)
+        except (ImportError, AttributeError) as error:
+            raise ValueError(f"study {self.name!r}: run {self.run!r} cannot be imported ({error})") from None
+
+    def values(self, seed: int) -> dict:
+        """Run seed ``seed`` and return its values as the record stores them (plain floats or lists of them)."""
+        result = self.function(seed)
+        if not isinstance(result, Mapping):
+            if not callable(getattr(result, "values", None)):
+                raise ValueError(f"study {self.name!r}: run returned a {type(result).__name__}, neither a mapping "
+                                 f"of values nor an object with a values() method")
+            result = result.values()
+        return _clean(result)
+
+    @property
     def code_hash(self) -> str:
         """The hash of the code this study's records come from (:func:`code_hash`)."""
-        return code_hash(self.depends, (self.run,) + ((self.check_run,) if self.check_run else ()))
+        return code_hash(self.depends, (self.function,) + ((self.check_run,) if self.check_run else ()))
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():
             raise ValueError(f"name must be an identifier (it names the records' file), got {self.name!r}")
         check_positive_int(self.seeds, "seeds")
+        if not callable(self.run) and not (isinstance(self.run, str) and self.run.count(":") == 1
+                                           and all(self.run.partition(":")[::2])):
+            raise ValueError(f"run must be a function or 'package.module:function', got {self.run!r}")
         for module in self.depends:
             if not _module_files(module):
                 raise ValueError(f"depends: no module {module!r} in {PACKAGE}")
@@ -247,7 +320,7 @@ def compute_record(study: Study, seed: int) -> dict:
 
     torch.set_num_threads(1)
     start = time.perf_counter()
-    values = _clean(study.run(seed))
+    values = study.values(seed)
     wall = time.perf_counter() - start
     bad = [key for key, value in values.items() if not _finite(value)]
     if bad:
@@ -324,8 +397,15 @@ def load_records(study: str, folder: str | os.PathLike) -> pd.DataFrame:
     if not good:
         return pd.DataFrame(columns=["seed", "wall_s", "code_hash", "commit"])
     rows = [{"seed": r["seed"], **r["values"], "wall_s": r["wall_s"], "code_hash": r["code_hash"],
-             "commit": r["commit"], "cpu": r["cpu"], "device": r["device"]} for r in good]
+             "commit": r["commit"], "cpu": r["cpu"], "device": r["device"],
+             "verified": _verified_commit(r)} for r in good]
     return pd.DataFrame(rows).sort_values("seed").reset_index(drop=True)
+
+
+def _verified_commit(record: dict) -> str:
+    """The commit whose code last verified ``record`` (:func:`verify_studies`), or ``""``."""
+    verified = record.get("verified")
+    return str(verified.get("commit", "")) if isinstance(verified, dict) else ""
 
 
 def _set_aside(path: Path, study: str) -> list[dict]:
@@ -382,11 +462,7 @@ def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] =
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{study.name}.jsonl"
-    with open(folder / f".{study.name}.lock", "w") as lock:
-        try:  # two runs appending to one file would store a seed twice
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise ValueError(f"another run of study {study.name!r} is writing {path}; wait for it") from None
+    with _locked(folder, study):
         stored = {r["seed"] for r in _set_aside(path, study.name)}
         todo = [seed for seed in range(seeds) if seed not in stored]
         if progress:
@@ -397,6 +473,14 @@ def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] =
 
 
 def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, workers, progress, client) -> None:
+    _compute([(study, seed) for seed in todo], lambda record: _append(path, record), scheduler=scheduler,
+             workers=workers, progress=progress, client=client, description=f"study {study.name}")
+
+
+def _compute(tasks: list[tuple[Study, int]], on_record: Callable[[dict], None], *, scheduler, workers, progress,
+             client, description: str) -> None:
+    """Compute the record of every ``(study, seed)`` of ``tasks`` on Dask, handing each to ``on_record`` as it
+    arrives (in the order they finish)."""
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
@@ -413,12 +497,11 @@ def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, worker
     try:
         # pure=False: each submission its own task; key names the seed, so a retried task is the same task
         futures = [client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False)
-                   for seed in todo]
-        bar = tqdm(total=len(futures), desc=f"study {study.name}", unit="seed", disable=not progress)
+                   for study, seed in tasks]
+        bar = tqdm(total=len(futures), desc=description, unit="seed", disable=not progress)
         try:
             for future in as_completed(futures):
-                record = future.result()
-                _append(path, record)
+                on_record(future.result())
                 bar.update()
                 future.release()
         finally:
@@ -428,24 +511,176 @@ def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, worker
             thing.close()
 
 
+# --- verifying stored records against the current code ----------------------------------------------------------
+
+def verification_seeds(seeds: list[int], k: int) -> list[int]:
+    """``k`` of the stored ``seeds`` spread evenly over them, seed 0 left out while there are others (the book's own
+    runs already check seed 0): for seeds 0..9 and ``k = 2``, seeds 3 and 7."""
+    k = check_positive_int(k, "k")
+    seeds = sorted(set(int(s) for s in seeds))
+    if not seeds:
+        raise ValueError("seeds: no stored seeds to verify")
+    pool = [s for s in seeds if s != 0] or seeds
+    if k >= len(pool):
+        return pool
+    n = len(seeds)
+    picked = []
+    for i in range(1, k + 1):
+        target = i * n / (k + 1)
+        best = min((s for s in pool if s not in picked), key=lambda s: (abs(s - target), s))
+        picked.append(best)
+    return sorted(picked)
+
+
+def _largest_change(study: Study, old: Mapping[str, object], new: Mapping[str, object],
+                    same_cpu: bool) -> tuple[bool, float, str]:
+    """Whether the re-run ``new`` reproduces the stored values ``old``: the same value names, each value the study's
+    ``check`` names within its reproduction tolerance, and, when the re-run ran on the CPU model of the stored one,
+    every other value exactly (on another CPU they may move: best epochs, learning rates found by bisection); and
+    the largest relative change of the values compared, with the one that moved most."""
+    if set(old) != set(new):
+        return False, math.inf, f"values {sorted(set(old) ^ set(new))} in only one of the two runs"
+    largest, what = 0.0, ""
+    for key in sorted(old):
+        if key not in study.check and not same_cpu:
+            continue
+        tolerance = study.check.get(key)
+        a, b = np.asarray(old[key], dtype=float), np.asarray(new[key], dtype=float)
+        if a.shape != b.shape:
+            return False, math.inf, f"{key}: stored {old[key]!r}, re-run {new[key]!r}"
+        pairs = zip(a.ravel().tolist(), b.ravel().tolist())
+        if not all(tolerance.allows(x, y) if tolerance is not None else x == y for x, y in pairs):
+            return False, math.inf, f"{key}: stored {old[key]!r}, re-run {new[key]!r}"
+        change = float(np.max(np.abs(b - a) / np.maximum(np.abs(a), 1e-300))) if a.size else 0.0
+        if change >= largest:
+            largest, what = change, key
+    return True, largest, what
+
+
+def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.PathLike, *, k: int = 2,
+                   force: bool = False, rerun: bool = True, scheduler: Optional[str] = None,
+                   workers: Optional[int] = None, progress: bool = True, client=None) -> pd.DataFrame:
+    """Check stored records against the current code without rerunning whole studies.
+
+    For each study whose records came from other code than the current (or every study, with ``force``), re-run
+    ``k`` of its stored seeds (:func:`verification_seeds`: spread over them, never only seed 0), all studies'
+    seeds on one Dask cluster. When every re-run reproduces its stored values (those ``Study.check`` names within
+    their reproduction tolerances, the others exactly where the CPU model is the record's), the records are re-stamped with the current code hash and a ``verified`` entry
+    (commit, code hash, seeds re-run, largest relative change, CPU, date); the values and the provenance of the
+    run that computed them stay as they are. Otherwise the records are stale: with ``rerun`` the old file is
+    kept as ``<study>.superseded.jsonl`` and the study is run afresh (its re-run seeds are kept), without it they
+    are left as they are. Returns one row per study: outcome, seeds re-run, largest change, seconds of the re-runs.
+    """
+    studies = list(studies.values()) if isinstance(studies, Mapping) else list(studies)
+    for study in studies:
+        if not isinstance(study, Study):
+            raise ValueError(f"studies must be Study objects, got {type(study).__name__}")
+    k = check_positive_int(k, "k")
+    folder = Path(folder)
+    plan, rows = {}, {}
+    for study in studies:
+        good, damaged = _scan(folder / f"{study.name}.jsonl", study.name)
+        if damaged:
+            raise DamagedRecords(folder / f"{study.name}.jsonl", [(n, why) for n, why, _ in damaged])
+        if not good:
+            rows[study.name] = {"outcome": "no records", "seeds re-run": "", "largest change": math.nan,
+                                "seconds": 0.0, "code_hash": study.code_hash}
+            continue
+        if not force and {r["code_hash"] for r in good} == {study.code_hash}:
+            rows[study.name] = {"outcome": "current", "seeds re-run": "", "largest change": math.nan,
+                                "seconds": 0.0, "code_hash": study.code_hash}
+            continue
+        plan[study.name] = (study, {r["seed"]: r for r in good},
+                            verification_seeds([r["seed"] for r in good], k))
+    tasks = sorted(((study, seed) for study, stored, chosen in plan.values() for seed in chosen),
+                   key=lambda task: -plan[task[0].name][1][task[1]]["wall_s"])  # longest first
+    fresh: dict[str, dict[int, dict]] = {name: {} for name in plan}
+    if tasks:
+        _compute(tasks, lambda record: fresh[record["study"]].__setitem__(record["seed"], record),
+                 scheduler=scheduler, workers=workers, progress=progress, client=client,
+                 description=f"verifying {len(plan)} studies")
+    for name, (study, stored, chosen) in plan.items():
+        results = [_largest_change(study, stored[seed]["values"], fresh[name][seed]["values"],
+                                   same_cpu=stored[seed]["cpu"] == fresh[name][seed]["cpu"]) for seed in chosen]
+        ok = all(r[0] for r in results)
+        largest = max(r[1] for r in results)
+        seconds = sum(fresh[name][seed]["wall_s"] for seed in chosen)
+        row = {"seeds re-run": " ".join(map(str, chosen)), "largest change": largest, "seconds": seconds,
+               "code_hash": study.code_hash}
+        path = folder / f"{name}.jsonl"
+        if ok:
+            stamp = {"commit": fresh[name][chosen[0]]["commit"], "code_hash": study.code_hash, "seeds": chosen,
+                     "largest_change": largest, "cpu": fresh[name][chosen[0]]["cpu"],
+                     "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+            records = [dict(r, code_hash=study.code_hash, verified=stamp) for _, r in sorted(stored.items())]
+            with _locked(folder, study):
+                _write_all(path, records)
+            rows[name] = {"outcome": "verified", **row}
+        else:
+            why = next(r[2] for r in results if not r[0])
+            rows[name] = {"outcome": f"stale ({why})" + ("; rerun" if rerun else ""), **row}
+            if rerun:
+                os.replace(path, path.with_name(f"{name}.superseded.jsonl"))
+                with _locked(folder, study):
+                    for seed in chosen:
+                        _append(path, fresh[name][seed])
+                run_study(study, folder, scheduler=scheduler, workers=workers, progress=progress, client=client)
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
+@contextlib.contextmanager
+def _locked(folder: Path, study: Study):
+    with open(folder / f".{study.name}.lock", "w") as lock:
+        try:  # two runs writing one file would store a seed twice
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise ValueError(f"another run of study {study.name!r} is writing {folder / (study.name + '.jsonl')}; "
+                             f"wait for it") from None
+        yield
+
+
 # --- reading the studies ----------------------------------------------------------------------------------------
 
 def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.DataFrame:
     """One row per study: N, median and spread of its headline value, k of N within the paper's claim, whether
-    its records are stale, and the summed wall time of its seeds (``seed s``)."""
+    its records are stale, which code computed or last verified them (``records``), and the summed wall time of
+    its seeds (``seed s``)."""
     rows = {}
     for name, study in studies.items():
         records = load_records(name, folder)
         if records.empty:
-            rows[name] = {"result": study.headline, "N": 0}
+            rows[name] = {"result": study.headline, "N": 0, "records": "none stored"}
             continue
         values = records[study.headline].astype(float)
         flags = [bool(study.within(row)) for row in records.to_dict("records")]
         rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
                       "min": values.min(), "max": values.max(), "within": sum(flags),
                       "claim": study.claim, "stale": set(records["code_hash"]) != {study.code_hash},
-                      "seed s": records["wall_s"].sum()}
+                      "records": records_origin(study, folder), "seed s": records["wall_s"].sum()}
     return pd.DataFrame.from_dict(rows, orient="index")
+
+
+def records_origin(study: Study, folder: str | os.PathLike) -> str:
+    """Which code the stored records of ``study`` come from, in words: ``"computed at <commit>"``, ``"verified at
+    <commit> (seeds 3, 7 re-run; largest change 2e-12)"`` or how many are older than the current code."""
+    good, _ = _scan(Path(folder) / f"{study.name}.jsonl", study.name)
+    if not good:
+        return "none stored"
+    old = sum(r["code_hash"] != study.code_hash for r in good)
+    if old:
+        return f"{old} of {len(good)} from older code than the current"
+    computed = "computed at " + ", ".join(sorted({_short(r["commit"]) for r in good}))
+    stamps = [r.get("verified") for r in good]
+    if all(isinstance(s, dict) for s in stamps) and len({json.dumps(s, sort_keys=True) for s in stamps}) == 1:
+        s = stamps[0]
+        seeds = ", ".join(map(str, s.get("seeds", [])))
+        return (f"{computed}; verified at {_short(s.get('commit', ''))} (seeds {seeds} re-run, largest change "
+                f"{s.get('largest_change', float('nan')):.1g})")
+    return computed
+
+
+def _short(commit: str) -> str:
+    return commit[:7] + ("+modified" if commit.endswith("+modified") else "") if commit != "unknown" else commit
 
 
 def stale_studies(studies: Mapping[str, Study], folder: str | os.PathLike) -> dict[str, str]:

@@ -27,9 +27,10 @@ from ._checks import check_device, check_nonnegative_int, check_positive, check_
 from .controllers.nnc import NNC
 from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
+from .dynamics.continuous import ControlledVectorField, Solution, solve
 
-__all__ = ["TrainResult", "train", "trajectory_loss", "seed_everything", "default_device", "load_checkpoint",
-           "smallest_lr", "flushed_subnormals"]
+__all__ = ["TrainResult", "train", "trajectory_loss", "solution_loss", "late_gain", "seed_everything",
+           "default_device", "load_checkpoint", "smallest_lr", "flushed_subnormals"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -342,6 +343,41 @@ def trajectory_loss(
         return sign * cost(x, u).mean()
 
     return loss_fn
+
+
+def solution_loss(
+    system: ControlledVectorField,
+    cost: Callable[[Solution], torch.Tensor],
+    x0: torch.Tensor,
+    t: torch.Tensor,
+    *,
+    maximize: bool = False,
+    **solver,
+) -> Callable[[nn.Module, int], torch.Tensor]:
+    """The continuous-time :func:`trajectory_loss`: a ``loss_fn`` for :func:`train` that solves the closed loop
+    of ``system`` under the controller being trained from ``x0`` on the grid ``t`` (:func:`neuralcontrol.solve`,
+    with the keyword arguments ``solver``: ``method``, ``rtol``, ``atol``, ``options``, ``adjoint``) and returns
+    the batch mean of ``cost(solution)`` (a :class:`neuralcontrol.ContinuousCost` or any function of the solution
+    giving one value per trajectory), or of ``-cost`` when it is a benefit to ``maximize``."""
+    if not callable(cost):
+        raise ValueError(f"cost must be a function of the solution, got {type(cost).__name__}")
+    x0 = check_state(x0, system.n_states, "x0")
+    sign = -1.0 if maximize else 1.0
+
+    def loss_fn(model: nn.Module, epoch: int) -> torch.Tensor:
+        return sign * cost(solve(system, model, x0, t, **solver)).mean()
+
+    return loss_fn
+
+
+def late_gain(history: Iterable[float]) -> float:
+    """How much the best loss of a training ``history`` still fell in its second half, relative to it: a loss
+    that has flattened gives about 0, one still falling gives its last half's share of the progress."""
+    h = np.asarray(list(history), dtype=float)
+    if h.ndim != 1 or len(h) < 2:
+        raise ValueError(f"history must hold at least two losses, got {h.shape}")
+    best = h.min()
+    return float((h[: len(h) // 2].min() - best) / abs(best)) if best else 0.0
 
 
 def smallest_lr(reaches: Callable[[float], bool], start: float, *, rel_tol: float = 1e-2,

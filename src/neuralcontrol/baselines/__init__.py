@@ -2,7 +2,7 @@
 programming), searches, the adjoint-gradient method and model predictive control."""
 
 from .analytic import CUBIC_VELOCITY_PROBLEM, J10_OPTIMUM, cubic_velocity_optimum
-from .adjoint_gradient import AGMResult, adjoint_gradient_method
+from .adjoint_gradient import AGMResult, adjoint_gradient_method, evaluate_agm
 from .direct import DirectResult, best_constant_control, direct_optimum
 from .dual_sourcing_dp import DPResult, DualSourcingMDP, PolicyEvaluation, evaluate_policy, solve_average_cost
 from .inventory import (
@@ -20,14 +20,15 @@ from .inventory import (
 )
 from .mpc import MPCResult, receding_horizon_mpc
 from .pontryagin import SweepResult, beverton_holt_sweep
-from .predator_prey import ABMGradientCheck, RemovalGridResult, abm_gradient_check, removal_grid_search
+from .predator_prey import (ABMGradientCheck, RemovalGridResult, RemovalLoss, abm_gradient_check, averaged_w,
+                            removal_grid_search)
 
 __all__ = [
-    "cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM", "AGMResult", "adjoint_gradient_method",
+    "cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM", "AGMResult", "adjoint_gradient_method", "evaluate_agm",
     "DirectResult", "direct_optimum", "best_constant_control", "SweepResult", "beverton_holt_sweep",
     "DualSourcingMDP", "DPResult", "PolicyEvaluation", "solve_average_cost", "evaluate_policy",
     "BaseStockSolution", "base_stock_cost", "optimal_base_stock", "single_sourcing_policy_cost", "CDIGridResult", "cdi_grid_search",
     "cdi_exact_grid", "dual_sourcing_mdp", "state_policy", "simulate_policy", "policy_costs",
     "MPCResult", "receding_horizon_mpc",
-    "RemovalGridResult", "removal_grid_search", "ABMGradientCheck", "abm_gradient_check",
+    "RemovalLoss", "averaged_w", "RemovalGridResult", "removal_grid_search", "ABMGradientCheck", "abm_gradient_check",
 ]

@@ -32,9 +32,11 @@ from typing import Callable, Optional
 import torch
 
 from .._checks import check_nonnegative, check_positive, check_positive_int, check_state
-from ..dynamics.kuramoto import Kuramoto, coupling, coupling_jvp, order_parameter, sync_loss
+from ..costs import control_energy
+from ..dynamics.kuramoto import Kuramoto, PhaseEvaluation, coupling, coupling_jvp, order_parameter, sync_loss
 
-__all__ = ["AGMResult", "adjoint_gradient_method", "piecewise_forward", "agm_gradient", "AGM_INTEGRATORS"]
+__all__ = ["AGMResult", "adjoint_gradient_method", "piecewise_forward", "agm_gradient", "evaluate_agm",
+           "AGM_INTEGRATORS"]
 
 AGM_INTEGRATORS = ("rk4", "dopri5", "reference")
 
@@ -243,9 +245,10 @@ def adjoint_gradient_method(
             nodes, theta, c = piecewise_forward(system, theta0, grid, u, steps_per_interval=steps_per_interval,
                                                 counter=forward_count, **solver)
             theta_T = theta[-1]
-            loss = float(terminal_loss(theta_T).sum()) + 0.5 * mu * float((u ** 2 * widths).sum())
+            energy = float(control_energy(u, widths=widths))  # int u^2 dt, exact for the pieces
+            loss = float(terminal_loss(theta_T).sum()) + 0.5 * mu * energy
             r = float(order_parameter(theta_T)[0])
-            history.append({"iteration": iteration, "loss": loss, "r(T)": r, "energy": float((u ** 2 * widths).sum())})
+            history.append({"iteration": iteration, "loss": loss, "r(T)": r, "energy": energy})
             if not math.isfinite(loss):
                 raise FloatingPointError(f"AGM diverged at iteration {iteration}; lower lr")
             if iteration == iterations or (target_order is not None and r >= target_order):
@@ -256,8 +259,38 @@ def adjoint_gradient_method(
             grad = agm_gradient(system, grid, u, nodes, theta, c, lam_T, mu=mu, counter=adjoint_count, **solver)
             u = u - lr * grad
     wall = time.perf_counter() - start
-    return AGMResult(grid=grid, u=u, theta_T=theta_T, loss=loss, order=r, energy=float((u ** 2 * widths).sum()),
+    return AGMResult(grid=grid, u=u, theta_T=theta_T, loss=loss, order=r, energy=float(control_energy(u, widths=widths)),
                      iterations=iteration, history=history, wall=wall,
                      evaluations={"forward": forward_count.count, "adjoint": adjoint_count.count},
                      settings={**solver, "lr": lr, "intervals": intervals, "steps_per_interval": steps_per_interval,
                                "mu": mu})
+
+
+def evaluate_agm(system: Kuramoto, theta0: torch.Tensor, result: AGMResult, *, steps: int = 2000,
+                 points: int = 101) -> PhaseEvaluation:
+    """The AGM's piecewise-constant control integrated by RK4 at ``T / steps``, piece by piece so that each jump
+    falls on a step (:func:`piecewise_forward`; ``steps`` a multiple of the number of pieces and of
+    ``points - 1``), the phases kept on ``points`` equally spaced times. The control is given at both ends of
+    each piece (``t_u``, ``u``: a step function to plot) and its energy ``int u^2 dt = sum_k u_k^2 w_k`` is exact.
+    On the same grid as :func:`neuralcontrol.evaluate_phases` gives for a smooth control, so both compare."""
+    if not isinstance(result, AGMResult):
+        raise ValueError(f"result must be an AGMResult, got {type(result).__name__}")
+    theta0 = check_state(theta0, system.n_states, "theta0")
+    steps, points = check_positive_int(steps, "steps"), check_positive_int(points, "points")
+    pieces = len(result.u)
+    if steps % pieces:
+        raise ValueError(f"steps must be a multiple of the control's {pieces} pieces, got {steps}")
+    if points < 2 or steps % (points - 1):
+        raise ValueError(f"points - 1 must divide steps = {steps}, got points = {points}")
+    with torch.no_grad():
+        nodes, theta, _ = piecewise_forward(system, theta0, result.grid, result.u, integrator="rk4",
+                                            steps_per_interval=steps // pieces)
+        stride = steps // (points - 1)
+        theta, t = theta[::stride, 0], nodes[::stride]
+        t_u = result.grid.repeat_interleave(2)[1:-1]
+        u = result.u.repeat_interleave(2)
+        energy = float(control_energy(result.u, widths=result.grid[1:] - result.grid[:-1]))
+        theta_T = theta[-1:]
+        return PhaseEvaluation(t=t.cpu().numpy(), theta=theta.cpu().numpy(), t_u=t_u.cpu().numpy(), u=u.cpu().numpy(),
+                               order=float(order_parameter(theta_T)[0]), J8=float(sync_loss(system.graph, theta_T)[0]),
+                               energy=energy)

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from .._checks import check_positive, check_positive_int, check_state
+from ..costs import control_energy
 from ..dynamics.continuous import ControlledVectorField, rk4_step
 
 __all__ = ["MPCResult", "horizon_rollout", "horizon_cost", "receding_horizon_mpc", "MPC_SOLVERS"]
@@ -42,10 +43,11 @@ def horizon_rollout(system: ControlledVectorField, t0: float, x0: torch.Tensor, 
 
 def horizon_cost(states: torch.Tensor, u: torch.Tensor, target: torch.Tensor, dt: float,
                  terminal_weight: float = 100.0, smoothing_weight: float = 10.0) -> torch.Tensor:
-    """The paper's Eq. (47) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``."""
+    """The paper's Eq. (47) for one horizon: ``states`` ``(N + 1, 1, n)``, ``u`` ``(N, 1, m)``; the last term is
+    the energy of the piecewise-constant plan, :func:`neuralcontrol.control_energy` with ``dt``."""
     terminal = terminal_weight * ((states[-1] - target) ** 2).sum()
     smooth = smoothing_weight * ((u[1:] - u[:-1]) ** 2).sum()
-    return terminal + smooth + dt * (u ** 2).sum()
+    return terminal + smooth + control_energy(u, dt=dt)
 
 
 @dataclass

@@ -1,19 +1,90 @@
-"""Baselines for the predator–prey NNC (paper §2.2): J2 on a grid of the two removal rates, and the gradient of
-J2 by finite differences of the ABM itself, against which the surrogate gradient is checked."""
+"""The predator–prey NNC (paper §2.2): its training loss J2 through the surrogate path and the averaging of its
+last iterates, and the baselines it is measured against: J2 on a grid of the two removal rates, and the gradient
+of J2 by finite differences of the ABM itself, against which the surrogate gradient is checked."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from numbers import Integral
 
 import numpy as np
 import torch
 
+from .._checks import check_nonnegative_int, check_positive_int
 from ..controllers.removal import RemovalNNC, removal_control
 from ..dynamics.abm_rollout import controlled_rollout
 from ..dynamics.predator_prey import ABMState, PredatorPreyABM, j2_loss, reached_means
 
-__all__ = ["RemovalGridResult", "removal_grid_search", "ABMGradientCheck", "abm_gradient_check"]
+__all__ = ["RemovalLoss", "averaged_w", "RemovalGridResult", "removal_grid_search", "ABMGradientCheck",
+           "abm_gradient_check"]
+
+#: one epoch's record of :class:`RemovalLoss`: the reached prey and predators (averaged over the replicas) and the
+#: ``w = (w1, w2)`` that reached them
+Reached = tuple[float, float, float, float]
+
+
+class RemovalLoss:
+    """The training loss of a :class:`~neuralcontrol.RemovalNNC`, ``loss(model, epoch)`` for
+    :func:`neuralcontrol.train`: the paper's Eq. (8) through the surrogate gradient.
+
+    Epoch ``e`` forks every state of ``bank`` (``R`` realisations at the control onset) under the fresh seed
+    ``10_000 * seed + e``, runs ``steps`` controlled steps of :func:`neuralcontrol.controlled_rollout` with the
+    response matrix ``A`` (``(2, 2)``), takes each replica's reached means over the last ``last`` steps,
+    ``m_r = (1/T') sum_k x_{T-T'+k, r}`` (``(R, 2)``), and returns
+
+        J2 = || (1/R) sum_r m_r - (b*, c*) ||^2        (``targets`` = ``(b*, c*)``, shape ``(2,)``),
+
+    a scalar with the surrogate gradient in ``w``. Every call also records ``(prey, predators, w1, w2)``: the
+    replica-averaged reached state and the ``w`` that reached it (:meth:`record`).
+    """
+
+    def __init__(self, abm: PredatorPreyABM, bank: ABMState, A: torch.Tensor, targets: torch.Tensor, *, steps: int,
+                 last: int, seed: int):
+        if not isinstance(abm, PredatorPreyABM):
+            raise ValueError(f"abm must be a PredatorPreyABM, got {type(abm).__name__}")
+        if not isinstance(bank, ABMState):
+            raise ValueError(f"bank must be an ABMState, got {type(bank).__name__}")
+        if not torch.is_tensor(A) or A.shape != (2, 2) or not bool(torch.isfinite(A).all()):
+            raise ValueError(f"A must be a finite (2, 2) tensor, got {tuple(A.shape) if torch.is_tensor(A) else A!r}")
+        if not torch.is_tensor(targets) or targets.shape != (2,):
+            shape = tuple(targets.shape) if torch.is_tensor(targets) else type(targets).__name__
+            raise ValueError(f"targets must be a tensor of shape (2,), (b*, c*), got {shape}")
+        self.steps = check_positive_int(steps, "steps")
+        self.last = check_positive_int(last, "last")
+        if self.last > self.steps:
+            raise ValueError(f"last={last} exceeds the {steps} controlled steps")
+        self.seed = check_nonnegative_int(seed, "seed")
+        self.abm, self.bank, self.A, self.targets = abm, bank, A, targets
+        self.reached: dict[int, Reached] = {}
+
+    def __call__(self, model: RemovalNNC, epoch: int) -> torch.Tensor:
+        state = self.bank.tile(1, seed=10_000 * self.seed + epoch)
+        run = controlled_rollout(self.abm, state, model, self.steps, A=self.A)
+        means = reached_means(run.x, self.last)
+        self.reached[epoch] = tuple(float(v) for v in means.mean(0).detach()) + tuple(float(v) for v in model.w.detach())
+        return j2_loss(means, self.targets)
+
+    def record(self, epochs: int) -> list[Reached]:
+        """The record of epochs ``0 .. epochs - 1`` (NaN for an epoch not run in this process, e.g. one before a
+        training run resumed from its checkpoint)."""
+        epochs = check_nonnegative_int(epochs, "epochs")
+        nan = (float("nan"),) * 4
+        return [self.reached.get(epoch, nan) for epoch in range(epochs)]
+
+
+def averaged_w(reached: list[Reached], last: int) -> tuple[float, float]:
+    """Iterate averaging: ``w = (1/n) sum_{e > E - n} w_e``, the mean ``w`` over the last ``n = last`` of ``E``
+    epochs of a :class:`RemovalLoss` record (each entry ``(prey, predators, w1, w2)``). With a noisy loss the
+    epoch with the lowest loss is partly a lucky draw; the average of the last iterates is not."""
+    if isinstance(last, bool) or not isinstance(last, Integral) or not 1 <= last <= len(reached):
+        raise ValueError(f"last must be an integer in [1, {len(reached)}] (the epochs of reached), got {last!r}")
+    if any(len(r) != 4 for r in reached[-last:]):
+        raise ValueError("reached must hold (prey, predators, w1, w2) per epoch")
+    w = np.asarray([r[2:] for r in reached[-last:]], dtype=float)
+    if not np.isfinite(w).all():
+        raise ValueError(f"reached has no w for some of its last {last} epochs (run before a resume)")
+    return float(w[:, 0].mean()), float(w[:, 1].mean())
 
 
 @dataclass

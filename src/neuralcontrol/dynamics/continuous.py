@@ -20,7 +20,7 @@ from .._checks import check_nonnegative, check_positive, check_state
 from .base import DiscreteTimeSystem
 
 __all__ = ["ControlledVectorField", "ClosedLoop", "Solution", "solve", "check_time_grid", "solve_piecewise",
-           "rk4_step", "RK4Discretisation", "euler_maruyama"]
+           "stitch", "rk4_step", "RK4Discretisation", "euler_maruyama"]
 
 Controller = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -149,6 +149,37 @@ def solve_piecewise(system: ControlledVectorField, x0: torch.Tensor,
         solutions.append(solve(system, controller, x, t, **solver))
         x = solutions[-1].x[-1]
     return solutions
+
+
+def stitch(solutions: Sequence[Solution]) -> Solution:
+    """The pieces of a piecewise solve (:func:`solve_piecewise`) as one solution on the joined grid: ``t``
+    ``(N,)``, ``x`` ``(N, batch, n)`` and ``u`` ``(N, batch, m)`` with ``N = len(t_0) + sum_i (len(t_i) - 1)``.
+    Each piece must start where the one before ends, in time and in state; that shared point is kept once, with
+    the earlier piece's control (at a switch, the control up to it). ``solver``: the first piece's;
+    ``evaluations``: the sum over the pieces."""
+    solutions = list(solutions)
+    if not solutions:
+        raise ValueError("solutions: give at least one Solution")
+    for i, piece in enumerate(solutions):
+        if not isinstance(piece, Solution):
+            raise ValueError(f"solutions[{i}] must be a Solution, got {type(piece).__name__}")
+        if i == 0:
+            continue
+        before = solutions[i - 1]
+        if piece.x.shape[1:] != before.x.shape[1:] or piece.u.shape[1:] != before.u.shape[1:]:
+            raise ValueError(f"solutions[{i}] has states {tuple(piece.x.shape[1:])} and controls "
+                             f"{tuple(piece.u.shape[1:])}, solutions[{i - 1}] {tuple(before.x.shape[1:])} and "
+                             f"{tuple(before.u.shape[1:])}")
+        if float(piece.t[0]) != float(before.t[-1]):
+            raise ValueError(f"solutions[{i}] starts at t = {float(piece.t[0])}, not where solutions[{i - 1}] ends "
+                             f"({float(before.t[-1])})")
+        if not torch.equal(piece.x[0], before.x[-1]):
+            raise ValueError(f"solutions[{i}] does not start from the state that solutions[{i - 1}] ends in")
+    first, rest = solutions[0], solutions[1:]
+    return Solution(t=torch.cat([first.t] + [p.t[1:] for p in rest]),
+                    x=torch.cat([first.x] + [p.x[1:] for p in rest]),
+                    u=torch.cat([first.u] + [p.u[1:] for p in rest]),
+                    solver=dict(first.solver), evaluations=sum(p.evaluations for p in solutions))
 
 
 def rk4_step(system: ControlledVectorField, t: float, x: torch.Tensor, u: torch.Tensor, dt: float) -> torch.Tensor:

@@ -7,8 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from scipy.integrate import simpson
-
+from ..costs import control_energy
 from .continuous import ControlledVectorField
 
 __all__ = ["CubicVelocity", "control_effort"]
@@ -25,15 +24,15 @@ class CubicVelocity(ControlledVectorField):
 
 
 def control_effort(u, *, t=None, dt: float | None = None) -> float:
-    """``J10 = 4 int_0^T u^2 dt`` (Eq. J10) of a scalar control: sampled on the grid ``t`` (Simpson's rule, error
-    ``O(h^4)``), or with ``dt`` a piecewise-constant control, ``u_k`` held for ``dt`` on each step (exact).
-    ``u`` and ``t``: 1-D arrays or tensors."""
+    """``J10 = 4 int_0^T u^2 dt`` (Eq. J10) of a scalar control, :func:`neuralcontrol.control_energy` times 4:
+    sampled on the grid ``t`` (Simpson's rule, error ``O(h^4)``), or with ``dt`` a piecewise-constant control,
+    ``u_k`` held for ``dt`` on each step (exact). ``u`` and ``t``: 1-D arrays or tensors."""
     if (t is None) == (dt is None):
         raise ValueError("give exactly one of t (a sampled control) and dt (a piecewise-constant one)")
     u = u.detach().cpu().numpy() if torch.is_tensor(u) else np.asarray(u, dtype=float)
     if dt is not None:
-        return float(4 * (u ** 2).sum() * dt)
+        return 4 * control_energy(u, dt=dt)  # times 4, a power of two: exact, so J10 rounds as the energy does
     t = t.detach().cpu().numpy() if torch.is_tensor(t) else np.asarray(t, dtype=float)
     if u.shape != t.shape or u.ndim != 1:
         raise ValueError(f"u and t must be 1-D of the same length, got {u.shape} and {t.shape}")
-    return float(4 * simpson(u ** 2, x=t))
+    return 4 * control_energy(u, t, rule="simpson")

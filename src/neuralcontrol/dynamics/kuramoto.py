@@ -10,22 +10,28 @@ lattice, shifted additions that give the same sums), so memory and time are line
 ``J^T v = J v`` costs one more sparse product; autograd through an edge list (gather and ``index_add``) was
 8x slower here. The same product is the right-hand side of the adjoint system of the adjoint-gradient method
 (:mod:`neuralcontrol.baselines.adjoint_gradient`).
+
+A NODEC is trained on a terminal loss of the phases with :class:`TerminalPhaseLoss` (the ``loss_fn`` and ``stop``
+hook of :func:`neuralcontrol.train`), and any control is measured on a grid by :func:`evaluate_phases`.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from typing import Optional
+from dataclasses import dataclass
+from typing import Callable, Optional
 
 import numpy as np
 import torch
 
-from .._checks import check_finite, check_nonnegative, check_positive_int
-from .continuous import ControlledVectorField
+from .._checks import check_finite, check_nonnegative, check_nonnegative_int, check_positive, check_positive_int, check_state
+from ..costs import control_energy
+from .continuous import ControlledVectorField, check_time_grid, solve
 
 __all__ = ["Graph", "Kuramoto", "coupling", "coupling_jvp", "critical_coupling", "order_parameter",
-           "order_parameter_pairs", "sync_loss", "two_phase_loss", "K_STAR_CONVENTIONS"]
+           "order_parameter_pairs", "sync_loss", "two_phase_loss", "K_STAR_CONVENTIONS", "TerminalPhaseLoss",
+           "PhaseEvaluation", "evaluate_phases"]
 
 
 class Graph:
@@ -312,3 +318,101 @@ def two_phase_loss(theta: torch.Tensor, upper: torch.Tensor, *, target: float = 
     if convention == "paper":
         return 0.5 * ((theta.abs() - target) ** 2).sum(-1)
     return ((theta[..., upper] - target) ** 2).mean(-1) + ((theta[..., ~upper] + target) ** 2).mean(-1)
+
+
+class TerminalPhaseLoss:
+    """The ``loss_fn(model, epoch)`` and the ``stop`` hook of :func:`neuralcontrol.train` for a controller of the
+    phases trained on a terminal loss by backpropagating through the solver:
+
+        loss = sum over the batch of J(theta(T)),   theta the solution on [0, T] from theta0 under the controller
+
+    (``J`` default ``J8``, :func:`sync_loss`). Training runs ``epochs`` gradient steps and then one more epoch that
+    only measures: train with ``epochs=loss.epochs + 1`` and ``stop=loss.stop``. The measuring epoch's solve
+    records no graph (a control grown by the steps makes that solve the longest). ``stop`` also ends training,
+    before a step, as soon as a solve reaches ``r(T) >= target_order``.
+
+    Args:
+        system: the :class:`Kuramoto` model.
+        theta0: initial phases ``(batch, n)``; ``r(T)`` is recorded for the first row.
+        T: the horizon.
+        epochs: gradient steps (>= 0).
+        loss: ``J(theta(T)) -> (batch,)``; default ``J8``.
+        target_order: stop once ``r(T) >= target_order``; ``None``: run every step.
+        method: the solver, ``"dopri5"`` (torchdiffeq's default tolerances) or ``"rk4"`` with ``steps`` equal steps.
+
+    After training, ``orders`` holds ``r(T)`` of every solve (``orders[-1]``: the returned model's) and
+    ``evaluations`` the vector-field evaluations of all forward solves.
+    """
+
+    def __init__(self, system: Kuramoto, theta0: torch.Tensor, T: float, *, epochs: int,
+                 loss: Optional[Callable[[torch.Tensor], torch.Tensor]] = None, target_order: Optional[float] = None,
+                 method: str = "dopri5", steps: int = 200):
+        if not isinstance(system, Kuramoto):
+            raise ValueError(f"system must be a Kuramoto model, got {type(system).__name__}")
+        self.theta0 = check_state(theta0, system.n_states, "theta0")
+        T = check_positive(T, "T")
+        self.epochs = check_nonnegative_int(epochs, "epochs")
+        if target_order is not None and not 0 < target_order <= 1:
+            raise ValueError(f"target_order must be in (0, 1], got {target_order!r}")
+        if method not in ("dopri5", "rk4"):
+            raise ValueError(f"method must be 'dopri5' or 'rk4', got {method!r}")
+        steps = check_positive_int(steps, "steps")
+        self.system, self.target_order, self.method = system, target_order, method
+        self.loss = loss or (lambda theta: sync_loss(system.graph, theta))
+        self.t = torch.tensor([0.0, T], dtype=self.theta0.dtype, device=self.theta0.device)
+        self.options = {"step_size": T / steps} if method == "rk4" else None
+        self.orders: list[float] = []
+        self.evaluations = 0
+
+    def __call__(self, model, epoch: int) -> torch.Tensor:
+        with torch.set_grad_enabled(torch.is_grad_enabled() and epoch < self.epochs):
+            s = solve(self.system, model, self.theta0, self.t, method=self.method, options=self.options)
+        self.evaluations += s.evaluations
+        theta_T = s.x[-1]
+        self.orders.append(float(order_parameter(theta_T.detach())[0]))
+        return self.loss(theta_T).sum()
+
+    def stop(self, model, epoch: int, value: float) -> bool:
+        """After the measuring epoch, or once the last solve reached the target order."""
+        return epoch == self.epochs or (self.target_order is not None and self.orders[-1] >= self.target_order)
+
+
+@dataclass
+class PhaseEvaluation:
+    """A control evaluated on a grid: the phases ``theta`` ``(len(t), n)`` on ``t``, the control ``u`` on ``t_u``,
+    ``r(T)``, ``J8`` at ``T`` and the energy ``E = int_0^T u^2 dt`` (NumPy arrays and floats)."""
+
+    t: np.ndarray
+    theta: np.ndarray
+    t_u: np.ndarray
+    u: np.ndarray
+    order: float
+    J8: float
+    energy: float
+
+
+def evaluate_phases(system: Kuramoto, controller, theta0: torch.Tensor, t: torch.Tensor, *, method: str = "dopri5",
+                    options: Optional[dict] = None, t_u: Optional[torch.Tensor] = None) -> PhaseEvaluation:
+    """Solve the phases from ``theta0`` ``(1, n)`` under ``controller`` on the grid ``t``
+    (:func:`neuralcontrol.solve` with ``method`` and ``options``, without a graph) and measure ``r(T)``, ``J8(T)`` and
+    the energy ``int u^2 dt`` of a global control by the trapezoidal rule: on ``t``, with the control the
+    solution records there, or, given ``t_u``, on that grid, the control sampled there by one call
+    ``controller(t_u, None)`` (an open-loop controller such as a NODEC: a finer grid than ``t``)."""
+    if not isinstance(system, Kuramoto) or system.control != "global":
+        raise ValueError("system must be a Kuramoto model with a global control")
+    theta0 = check_state(theta0, system.n_states, "theta0")
+    if theta0.shape[0] != 1:
+        raise ValueError(f"theta0 must hold one initial condition, shape (1, {system.n_states}), got {tuple(theta0.shape)}")
+    if t_u is not None:
+        check_time_grid(t_u, "t_u")
+    with torch.no_grad():
+        s = solve(system, controller, theta0, t, method=method, options=options)
+        theta = s.x[:, 0]
+        if t_u is None:
+            t_u, u = t, s.u[:, 0, 0]
+        else:
+            u = controller(t_u, None)[:, 0]
+        theta_T = theta[-1:]
+        return PhaseEvaluation(t=t.cpu().numpy(), theta=theta.cpu().numpy(), t_u=t_u.cpu().numpy(), u=u.cpu().numpy(),
+                               order=float(order_parameter(theta_T)[0]), J8=float(sync_loss(system.graph, theta_T)[0]),
+                               energy=float(control_energy(u, t_u)))

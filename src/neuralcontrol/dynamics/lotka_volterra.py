@@ -8,13 +8,18 @@
 
 from __future__ import annotations
 
+from typing import Callable, Union
+
 import numpy as np
 import torch
 
+from .._checks import check_nonnegative
 from ..costs import ContinuousCost
 from .continuous import ControlledVectorField, Solution
 
-__all__ = ["GeneralizedLotkaVolterra", "treatment_cost"]
+__all__ = ["GeneralizedLotkaVolterra", "Dosing", "treatment_cost"]
+
+Dose = Union[float, Callable[[torch.Tensor], torch.Tensor]]
 
 
 def _finite(name: str, value, shape=None) -> torch.Tensor:
@@ -49,6 +54,50 @@ class GeneralizedLotkaVolterra(ControlledVectorField):
     def f(self, t: torch.Tensor, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         b, M, eps = (a.to(x) for a in (self.b, self.M, self.eps))
         return x * (b + x @ M.T + u @ eps.T)
+
+
+class Dosing:
+    """An open-loop controller that gives drug ``c`` the dose ``doses[c]``: a constant (a number >= 0) or a
+    function of time, ``dose(t)`` for a 1-D tensor ``t`` of times with one dose per time (a NODEC's output, say).
+
+        u(t) = (d_0(t), ..., d_{m-1}(t)),   the same for every trajectory of the batch
+
+    ``dosing(t, x)`` gives ``(batch, m)`` at one time (what the solver asks for), ``dosing.trajectory(t, x)``
+    gives ``(len(t), batch, m)`` on a grid in one call (what :func:`neuralcontrol.solve` records as the solution's
+    ``u``; a dose function is then evaluated once per grid, not once per point). One ``Dosing`` is one piece of a
+    treatment course: a dose that switches on or off is a new piece of :func:`neuralcontrol.solve_piecewise`, so
+    that no solver step straddles the switch.
+    """
+
+    def __init__(self, *doses: Dose):
+        if not doses:
+            raise ValueError("doses: give one dose per drug (a number or a function of t)")
+        checked = []
+        for i, dose in enumerate(doses):
+            checked.append(dose if callable(dose) else check_nonnegative(dose, f"doses[{i}]"))
+        self.doses: tuple[Dose, ...] = tuple(checked)
+        self.n_controls = len(checked)
+
+    def at(self, t: torch.Tensor) -> torch.Tensor:
+        """The doses at the times ``t`` (a tensor, flattened), ``(len(t), m)``."""
+        t = t.reshape(-1)
+        columns = []
+        for i, dose in enumerate(self.doses):
+            if callable(dose):
+                value = dose(t)
+                if not torch.is_tensor(value) or value.numel() != t.numel():
+                    shape = tuple(value.shape) if torch.is_tensor(value) else type(value).__name__
+                    raise ValueError(f"doses[{i}](t) must give one dose per time ({t.numel()}), got {shape}")
+                columns.append(value.reshape(t.shape))
+            else:
+                columns.append(torch.full_like(t, dose))
+        return torch.stack(columns, dim=1)
+
+    def __call__(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        return self.at(t).expand(x.shape[0], self.n_controls)
+
+    def trajectory(self, t: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        return self.at(t)[:, None, :].expand(t.shape[0], x.shape[1], self.n_controls)
 
 
 def treatment_cost(treatment: Solution, after: Solution, *, species: int, mu: float, drug: int = 1) -> torch.Tensor:

@@ -4,10 +4,10 @@ seed 0 of its study. Reading only: the studies run with ``python -m neuralcontro
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Mapping, Optional
 
-from ..plotting import plot_seed_values
-from ..results import project_root
+from .style import plot_seed_values
+from .results import project_root
 from ..studies import load_records
 from .studies import STUDIES
 
@@ -60,18 +60,21 @@ def plot(name: str, book: Optional[float] = None, ax=None):
     return fig
 
 
-def check_book_run(name: str, values: dict) -> str:
-    """Check that the section's own run, seed 0 of the study, reproduces the stored record of seed 0: each of
-    ``values`` within the study's reproduction tolerance for it. Raises AssertionError where one does not."""
+def check_book_run(name: str, run) -> str:
+    """Check that the section's own run, seed 0 of the study, reproduces the stored record of seed 0: each value the
+    study's ``check`` names within its reproduction tolerance. ``run``: the section's experiment result (with a
+    ``values()`` method) or a mapping of values. Raises AssertionError where one does not reproduce."""
     study, table = STUDIES[name], records(name)
+    values = run if isinstance(run, Mapping) else run.values()
+    missing = [key for key in study.check if key not in values]
+    if missing:
+        raise ValueError(f"run: no value {missing} of study {name}'s check (it has {sorted(values)})")
     stored = table.loc[table["seed"] == 0]
     if stored.empty:
         raise AssertionError(f"study {name}: no stored record of seed 0 in {FOLDER}")
     stored = stored.iloc[0]
-    for key, new in values.items():
-        if key not in study.check:
-            raise ValueError(f"values: {key!r} has no reproduction tolerance in study {name} (check: {sorted(study.check)})")
-        old = float(stored[key])
-        assert study.check[key].allows(old, float(new)), (
-            f"study {name}, seed 0: {key} = {float(new)!r} does not reproduce the stored {old!r}")
-    return f"this run is seed 0 of the study and matches its stored record in\n  {', '.join(values)}"
+    for key in study.check:
+        old, new = float(stored[key]), float(values[key])
+        assert study.check[key].allows(old, new), (
+            f"study {name}, seed 0: {key} = {new!r} does not reproduce the stored {old!r}")
+    return f"this run is seed 0 of the study and matches its stored record in\n  {', '.join(study.check)}"

@@ -28,7 +28,7 @@ import time
 import traceback
 from pathlib import Path
 
-from .plotting import FIGURES_ENV
+from ..plotting import FIGURES_ENV
 from .results import COMPARE_ENV, PAPER_VALUES, RESULTS_ENV, STRICT_ENV, project_root
 
 SKIP_TAG = "colab-setup"
@@ -149,12 +149,12 @@ def _quiet_show():
 
 
 def find_study(name: str):
-    """A study of the book (:data:`neuralcontrol.sections.studies.STUDIES`) or ``package.module:attribute``, a
+    """A study of the book (:data:`neuralcontrol.book.studies.STUDIES`) or ``package.module:attribute``, a
     :class:`neuralcontrol.Study` of a reader's own."""
     import importlib
 
-    from .sections.studies import STUDIES
-    from .studies import Study
+    from .studies import STUDIES
+    from ..studies import Study
 
     if ":" in name:
         module, _, attribute = name.partition(":")
@@ -170,30 +170,70 @@ def find_study(name: str):
     return STUDIES[name]
 
 
+def _chosen(name: str) -> list:
+    from .studies import STUDIES
+
+    return list(STUDIES.values()) if name == "all" else [find_study(name)]
+
+
+def _guarded(action, interrupted: str):
+    """``action()``, or the command's exit status where it fails: 2 on bad input, 130 when interrupted."""
+    try:
+        return action()
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(interrupted, file=sys.stderr)
+        return 130
+
+
 def study_main(args) -> int:
-    from .sections.studies import STUDIES
-    from .studies import run_study, stale_studies, study_table
+    from .studies import STUDIES
+    from ..studies import run_study, stale_studies, study_table
 
     folder = Path(args.out) if args.out else project_root() / "results" / "studies"
     if args.list or args.name is None:
         table = study_table(STUDIES, folder)
         with __import__("pandas").option_context("display.width", 200, "display.max_columns", None):
-            print(table[[c for c in ("result", "N", "median", "within", "stale") if c in table]].to_string())
+            print(table[[c for c in ("result", "N", "median", "within", "records") if c in table]].to_string())
         return 0 if args.list else 2
-    try:
-        studies = list(STUDIES.values()) if args.name == "all" else [find_study(args.name)]
+    studies = _guarded(lambda: _chosen(args.name), "")
+    if isinstance(studies, int):
+        return studies
+
+    def run_all():
         for study in studies:
             records = run_study(study, folder, seeds=args.seeds, scheduler=args.scheduler, workers=args.workers)
             print(f"{study.name}: {len(records)} records in {folder / (study.name + '.jsonl')}")
-    except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted: the seeds finished so far are stored; rerun the command to resume", file=sys.stderr)
-        return 130
+
+    status = _guarded(run_all, "interrupted: the seeds finished so far are stored; rerun the command to resume")
+    if isinstance(status, int):
+        return status
     for name, why in stale_studies({s.name: s for s in studies}, folder).items():
         print(f"warning: study {name}: {why}", file=sys.stderr)
     return 0
+
+
+def verify_main(args) -> int:
+    from ..studies import verify_studies
+
+    folder = Path(args.out) if args.out else project_root() / "results" / "studies"
+    table = _guarded(lambda: verify_studies(_chosen(args.name), folder, k=args.seeds_per_study, force=args.force,
+                                            rerun=not args.no_rerun, scheduler=args.scheduler, workers=args.workers),
+                     "interrupted: the studies verified so far are re-stamped; rerun the command for the rest")
+    if isinstance(table, int):
+        return table
+    with __import__("pandas").option_context("display.width", 200, "display.max_columns", None,
+                                             "display.max_colwidth", 80):
+        print(table.drop(columns="code_hash").to_string())
+    return 0 if all(o in ("verified", "current") for o in table["outcome"]) or not args.no_rerun else 1
+
+
+def _cluster_arguments(parser) -> None:
+    parser.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster, one worker per core)")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    parser.add_argument("--out", help="folder of the records (default: results/studies/)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -202,10 +242,15 @@ def main(argv: list[str] | None = None) -> int:
     study = commands.add_parser("study", help="run a seed study on Dask (resumes: stored seeds are skipped)")
     study.add_argument("name", nargs="?", help="a study of the book, 'all', or module:attribute (a Study of your own)")
     study.add_argument("--seeds", type=int, help="how many seeds, 0..N-1 (default: the study's own N)")
-    study.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster, one worker per core)")
-    study.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
-    study.add_argument("--out", help="folder of the records (default: results/studies/)")
+    _cluster_arguments(study)
     study.add_argument("--list", action="store_true", help="list the studies and their stored records, and exit")
+    verify = commands.add_parser("verify", help="check stored study records against the current code by re-running a "
+                                                 "few seeds per study; re-stamp them, or rerun a study that moved")
+    verify.add_argument("name", nargs="?", default="all", help="a study of the book, 'all' (default) or module:attribute")
+    verify.add_argument("--seeds-per-study", type=int, default=2, help="seeds re-run per study (default 2)")
+    verify.add_argument("--force", action="store_true", help="verify studies whose records are current too")
+    verify.add_argument("--no-rerun", action="store_true", help="report a study that does not reproduce; do not rerun it")
+    _cluster_arguments(verify)
     run = commands.add_parser("reproduce", help="run one section's computation outside Jupyter")
     run.add_argument("section", nargs="?", help="a paper section (2.1, 2.2, 2.3, 3.1, 3.2, 3.3, 4, 5) or notebook name")
     run.add_argument("--out", help="output folder (default: _build/reproduce/<section>/)")
@@ -213,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "study":
         return study_main(args)
+    if args.command == "verify":
+        return verify_main(args)
     if args.list or args.section is None:
         for number, name in sections(project_root()).items():
             print(f"§{number:<4} {name}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Optional
 
 import matplotlib.pyplot as plt
@@ -11,29 +12,31 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ..baselines.predator_prey import ABMGradientCheck, RemovalGridResult
-from ..controllers.removal import RemovalNNC, removal_control
-from ..dynamics.abm_rollout import controlled_rollout
-from ..dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM, j2_loss, reached_means
-from ..plotting import COLORS
-from ..training import TrainResult, train
+from ...baselines.predator_prey import ABMGradientCheck, Reached, RemovalGridResult, RemovalLoss, averaged_w
+from ...controllers.removal import RemovalNNC, removal_control
+from ...dynamics.abm_rollout import controlled_rollout, fit_linear_response
+from ...dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM, reached_means
+from ..style import COLORS
+from ...training import TrainResult, train
 
-__all__ = ["Setup", "free_run", "steady_state", "rule_comparison", "train_removal", "averaged_w",
-           "gradient_table", "Evaluation", "evaluate", "plot_snapshot",
-           "plot_realisation", "plot_training", "plot_loss_surface"]
+__all__ = ["Setup", "Calibration", "calibration", "UnseenInstances", "unseen_instances", "PredatorPreyRun",
+           "experiment", "free_run", "steady_state", "rule_comparison", "gradient_table", "Evaluation", "evaluate",
+           "plot_snapshot", "plot_realisation", "plot_training", "plot_loss_surface"]
 
 PREY, PREDATORS, RICH = 0, 1, 2
 
 
 @dataclass(frozen=True)
 class Setup:
-    """The paper's instance (Fig. 4's caption): NetLogo's Wolf Sheep Predation scaled to 255 x 255.
+    """The paper's instance (Fig. 4's caption), NetLogo's Wolf Sheep Predation scaled to 255 x 255, and this
+    book's training and test of the NNC on it.
 
     ``prey_reproduce`` / ``predator_reproduce`` follow NetLogo (4 % prey, 5 % predators), not the
     paper's swapped alpha subscripts. ``free_steps`` steps run free, ``controlled_steps`` under
     control (T = 2000 in all); J2 is taken over the last ``last`` = T' steps.
     """
 
+    # the instance
     L: int = 255
     initial_prey: int = 2500
     initial_predators: int = 1250
@@ -48,9 +51,26 @@ class Setup:
     free_steps: int = 1000
     controlled_steps: int = 1000
     last: int = 100                 # T'
+    # the goal, relative to the free steady state, and the paper's numbers for its own model
     prey_factor: float = 1.1        # b* = 1.1 x the free steady state
     predator_factor: float = 0.5    # c* = 0.5 x the free steady state
     paper_targets: tuple[float, float] = (4575.0, 948.0)
+    paper_w: tuple[float, float] = (0.0083, 0.0047)
+    # the training set: free realisations, their states at the onset forked in every epoch
+    train_replicas: int = 8
+    train_seed: int = 0
+    fit_start: int = 300            # the response A is fitted to the free run's steps fit_start..free_steps
+    # the training: Adam with short memories, a cosine decay of the rate to lr_floor x lr, and the controller
+    # the mean w over the last average_last epochs
+    w0: tuple[float, float] = (0.005, 0.005)
+    epochs: int = 30
+    lr: float = 0.05
+    lr_floor: float = 0.1
+    betas: tuple[float, float] = (0.5, 0.9)
+    average_last: int = 10
+    # the test: fresh realisations, run free, then controlled from the same onset states
+    test_instances: int = 50
+    test_seed: int = 2025
 
     def abm(self, device: Optional[torch.device | str] = None, **overrides) -> PredatorPreyABM:
         s = replace(self, **overrides) if overrides else self
@@ -65,6 +85,10 @@ class Setup:
         return torch.tensor([self.prey_factor * float(free_means[0]), self.predator_factor * float(free_means[1])],
                             dtype=torch.float64)
 
+    def lr_factor(self, epoch: int) -> float:
+        """The learning rate's factor at ``epoch``: a cosine from 1 to ``lr_floor`` over the ``epochs``."""
+        return self.lr_floor + (1 - self.lr_floor) / 2 * (1 + math.cos(math.pi * epoch / self.epochs))
+
 
 def free_run(abm: PredatorPreyABM, steps: int, replicas: int, seed: int) -> tuple[ABMState, torch.Tensor]:
     """``replicas`` free realisations: the state after ``steps`` and the counts ``(steps+1, replicas, 3)``."""
@@ -76,6 +100,82 @@ def steady_state(counts: torch.Tensor, last: int = 100) -> torch.Tensor:
     """Each replica's mean prey and predators over the last ``last`` steps (steps 901..1000 of a
     1000-step run): ``(replicas, 2)`` float64."""
     return counts[-last:, :, :2].double().mean(0)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What every seed of the experiment shares: the ABM, the free run of the training realisations (``bank``,
+    their states at the onset, and their ``free_counts``), its steady state ``free_mean`` ``(2,)``, the linear
+    response ``A`` fitted to it and the targets ``(b*, c*)``."""
+
+    abm: PredatorPreyABM
+    bank: ABMState
+    free_counts: torch.Tensor
+    free_mean: torch.Tensor
+    A: torch.Tensor
+    targets: torch.Tensor
+
+
+@lru_cache(maxsize=None)
+def calibration(setup: Setup) -> Calibration:
+    """The training realisations' free run, its steady state, the surrogate ``A`` and the targets (once per setup)."""
+    abm = setup.abm()
+    bank, free_counts = free_run(abm, setup.free_steps, replicas=setup.train_replicas, seed=setup.train_seed)
+    A = fit_linear_response(free_counts, start=setup.fit_start)
+    free_mean = steady_state(free_counts, setup.last).mean(0)
+    return Calibration(abm, bank, free_counts, free_mean, A, setup.targets(free_mean))
+
+
+@dataclass(frozen=True)
+class UnseenInstances:
+    """The test realisations, run free: their counts (steps 0..free_steps) and their states at the onset."""
+
+    free_counts: torch.Tensor
+    onset: ABMState
+
+
+@lru_cache(maxsize=None)
+def unseen_instances(setup: Setup) -> UnseenInstances:
+    """``setup.test_instances`` fresh realisations (seed ``setup.test_seed``) run free in one batch (once per setup)."""
+    onset, free_counts = free_run(calibration(setup).abm, setup.free_steps, setup.test_instances, setup.test_seed)
+    return UnseenInstances(free_counts, onset)
+
+
+@dataclass
+class PredatorPreyRun:
+    """One seed of the experiment: the training (``fit``; ``reached``, per epoch ``(prey, predators, w1, w2)``),
+    the controller ``w`` (the mean of the last epochs' ``w``), its test on the unseen instances and the free
+    steady state the test is measured against."""
+
+    fit: TrainResult
+    reached: list[Reached]
+    w: tuple[float, float]
+    evaluation: Evaluation
+    free_mean: torch.Tensor
+
+    def values(self) -> dict[str, float]:
+        """What the seed study records."""
+        test = self.evaluation.summary().loc["trained NNC"]
+        return {"w1": self.w[0], "w2": self.w[1], "J2_best": self.fit.best_loss, "test_prey": float(test["prey"]),
+                "test_predators": float(test["predators"]),
+                "test_prey_ratio": float(test["prey"]) / float(self.free_mean[0]),
+                "test_predators_ratio": float(test["predators"]) / float(self.free_mean[1])}
+
+
+def experiment(seed: int = 0, setup: Setup = Setup()) -> PredatorPreyRun:
+    """Train the NNC of Eq. (11) with ``seed`` (it draws every epoch's realisations) and test it on the unseen
+    instances."""
+    free = calibration(setup)  # the training realisations' free run, the surrogate A and the targets
+    model = RemovalNNC(setup.w0)  # Eq. (11): u = -(floor(max(0, b w1)), floor(max(0, c w2)))
+    # J2 of Eq. (8): each epoch forks the training states at the onset under a fresh seed and controls them
+    loss = RemovalLoss(free.abm, free.bank, free.A, free.targets, steps=setup.controlled_steps, last=setup.last,
+                       seed=seed)
+    fit = train(model, loss, epochs=setup.epochs, lr=setup.lr, seed=seed, progress=False,
+                optimizer_kwargs={"betas": setup.betas}, lr_lambda=setup.lr_factor, description="ABM NNC")
+    reached = loss.record(len(fit.history))  # per epoch: the reached prey and predators, and the w
+    w = averaged_w(reached, setup.average_last)  # the controller: the mean w of the last epochs
+    test = evaluate(setup, {"trained NNC": w})  # from the unseen instances' states at the onset
+    return PredatorPreyRun(fit, reached, w, test, free.free_mean)
 
 
 def rule_comparison(setup: Setup, variants: dict[str, dict], replicas: int, seed: int,
@@ -90,45 +190,6 @@ def rule_comparison(setup: Setup, variants: dict[str, dict], replicas: int, seed
                      "predators": float(means[:, 1].mean()), "predators sd": float(means[:, 1].std()),
                      "fewest predators": int(counts[:, :, PREDATORS].min())})
     return pd.DataFrame(rows).set_index("rules")
-
-
-def train_removal(abm: PredatorPreyABM, bank: ABMState, A: torch.Tensor, targets: torch.Tensor, *,
-                  steps: int, last: int, epochs: int, lr: float, w0=(0.005, 0.005), seed: int = 0,
-                  progress: bool = False, checkpoint=None) -> tuple[TrainResult, list[tuple[float, float, float, float]]]:
-    """Adam on ``w`` through the surrogate gradient of :func:`neuralcontrol.controlled_rollout`.
-
-    Each epoch forks every state of ``bank`` (the realisations at the control onset) under a fresh
-    seed, runs ``steps`` controlled steps and takes J2 of the replica-averaged reached state. The
-    learning rate decays along a cosine to 10 % (the loss is noisy; a constant rate circles the
-    optimum). Use :func:`averaged_w` for the controller: the epoch with the lowest noisy loss is partly
-    a lucky draw. Returns the training result (best = lowest training loss, as in the paper) and, for
-    every epoch, ``(prey, predators, w1, w2)``: the reached means and the ``w`` that reached them.
-    """
-    model = RemovalNNC(w0)
-    reached: dict[int, tuple[float, float]] = {}
-
-    def loss_fn(model: RemovalNNC, epoch: int) -> torch.Tensor:
-        state = bank.tile(1, seed=10_000 * seed + epoch)
-        run = controlled_rollout(abm, state, model, steps, A=A)
-        means = reached_means(run.x, last)
-        reached[epoch] = tuple(float(v) for v in means.mean(0).detach()) + tuple(float(v) for v in model.w.detach())
-        return j2_loss(means, targets)
-
-    # Adam with short memories (betas 0.5, 0.9): the default 0.9 momentum overshoots this noisy,
-    # strongly coupled 2-parameter problem and then crawls back under the decaying rate.
-    fit = train(model, loss_fn, epochs=epochs, lr=lr, seed=seed, progress=progress,
-                optimizer_kwargs={"betas": (0.5, 0.9)},
-                lr_lambda=lambda e: 0.1 + 0.45 * (1 + math.cos(math.pi * e / epochs)),
-                description="ABM NNC", checkpoint=checkpoint, checkpoint_every=5)
-    # epochs run before a resume from ``checkpoint`` have no reached means in this process
-    nan = (float("nan"),) * 4
-    return fit, [reached.get(epoch, nan) for epoch in range(len(fit.history))]
-
-
-def averaged_w(reached: list[tuple[float, float, float, float]], last: int = 10) -> tuple[float, float]:
-    """Iterate averaging: the mean ``w`` over the last ``last`` epochs of :func:`train_removal`."""
-    w = np.asarray([r[2:] for r in reached[-last:]], dtype=float)
-    return float(w[:, 0].mean()), float(w[:, 1].mean())
 
 
 def gradient_table(check: ABMGradientCheck) -> pd.DataFrame:
@@ -171,20 +232,19 @@ class Evaluation:
         return torch.cat([self.free_counts[:, replica], self.controlled[name][1:, replica]]).numpy()
 
 
-def evaluate(setup: Setup, abm: PredatorPreyABM, controllers: dict[str, tuple[float, float]], *,
-             instances: int, seed: int) -> Evaluation:
-    """Run ``instances`` fresh realisations free for ``setup.free_steps`` (one batch), then each
-    controller ``w`` from the same onset states under the same fresh seed."""
-    onset, free_counts = free_run(abm, setup.free_steps, instances, seed)
+def evaluate(setup: Setup, controllers: dict[str, tuple[float, float]]) -> Evaluation:
+    """Each controller ``w`` for ``setup.controlled_steps`` from the onset states of the unseen instances, all
+    under the same fresh seed ``setup.test_seed + 1``."""
+    abm, unseen = calibration(setup).abm, unseen_instances(setup)
     controlled, reached, removed = {}, {}, {}
     for name, w in controllers.items():
         w = torch.tensor(w, dtype=torch.float64)
-        run = controlled_rollout(abm, onset.tile(1, seed=seed + 1), lambda x: removal_control(x, w),
+        run = controlled_rollout(abm, unseen.onset.tile(1, seed=setup.test_seed + 1), lambda x: removal_control(x, w),
                                  setup.controlled_steps)
         controlled[name] = run.counts
         reached[name] = reached_means(run.x, setup.last).numpy()
         removed[name] = run.removed[-setup.last:].double().mean(0).numpy()
-    return Evaluation(free_counts, onset, controlled, reached, removed)
+    return Evaluation(unseen.free_counts, unseen.onset, controlled, reached, removed)
 
 
 # ----------------------------------------------------------------------------- figures

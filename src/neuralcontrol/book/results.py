@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
 
+from ..studies import Reproduction
+
 __all__ = [
     "PaperValue",
     "PAPER_VALUES",
@@ -42,49 +44,6 @@ STRICT_ENV = "NEURALCONTROL_STRICT"  # "1": compare bit for bit (the machine tha
 RECORD_FIELDS = ("key", "quantity", "paper", "value", "tolerance", "status", "where")
 
 
-@dataclass(frozen=True)
-class Reproduction:
-    """How far re-executing a notebook on another machine may move a recorded value: the *reproduction
-    tolerance*, separate from the paper tolerance (how far the value may sit from the paper's).
-
-    A value ``new`` reproduces the committed ``old`` when ``|new - old| <= max(abs, rel * |old|)``. Another
-    CPU (AVX-512, AVX2 or generic kernels, another BLAS path, another thread count) changes floating-point
-    rounding; exact and closed-form answers then move in their last digits, trained results along their
-    whole training path. ``compared=False`` is for wall times, which measure the machine.
-    """
-
-    rel: float = 0.0
-    abs: float = 0.0
-    reason: str = ""
-    compared: bool = True
-
-    def __post_init__(self):
-        for name in ("rel", "abs"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        if not self.reason:
-            raise ValueError("reason must say why the tolerance is what it is")
-
-    def allows(self, old: float, new: float) -> bool:
-        """Whether ``new`` reproduces ``old`` (always, when the value is not compared)."""
-        if not self.compared:
-            return True
-        if not (math.isfinite(old) and math.isfinite(new)):
-            return old == new or (math.isnan(old) and math.isnan(new))
-        return abs(new - old) <= max(self.abs, self.rel * abs(old))
-
-    def describe(self) -> str:
-        """``"exact"``, ``"rel 1e-06"``, ``"abs 0.001"``, ``"rel 1e-06 or abs 2e-06"`` or ``"not compared"``."""
-        if not self.compared:
-            return "not compared"
-        if not self.rel and not self.abs:
-            return "exact"
-        parts = [f"rel {self.rel:.0e}"] if self.rel else []
-        return " or ".join(parts + ([f"abs {self.abs:g}"] if self.abs else []))
-
-
-#: Float64 arithmetic whose result changes across CPUs by rounding alone.
 ROUNDING = Reproduction(rel=1e-9, reason="float64 arithmetic (closed form, quadrature, linear solve or an iteration "
                                          "to a fixed tolerance): another CPU changes only its rounding, ~1e-15; "
                                          "1e-9 leaves room for a stopping test taken one iteration apart")
@@ -267,7 +226,7 @@ class Results:
     """Collects a notebook's results and writes them to ``<directory>/<notebook>.json``.
 
     ``directory`` defaults to ``$NEURALCONTROL_RESULTS`` if set (``python -m neuralcontrol reproduce`` sets it),
-    else ``results/`` under :func:`neuralcontrol.project_root`, so a notebook in ``book/`` writes
+    else ``results/`` under :func:`project_root`, so a notebook in ``book/`` writes
     ``results/<notebook>.json`` at the top of the repository.
 
     Example::
@@ -290,7 +249,7 @@ class Results:
     def record(self, key: str, value: float, *, note: str = "") -> dict:
         """Record ``value`` (a plain float) for the registry entry ``key``; returns the record."""
         if key not in PAPER_VALUES:
-            raise ValueError(f"key {key!r} is not in neuralcontrol.results.PAPER_VALUES; add it there first")
+            raise ValueError(f"key {key!r} is not in neuralcontrol.book.results.PAPER_VALUES; add it there first")
         if any(r["key"] == key for r in self.records):
             raise ValueError(f"key {key!r} is already recorded in this notebook")
         value = float(value)
@@ -341,8 +300,8 @@ class Results:
 
         When ``$NEURALCONTROL_COMPARE`` names a folder of committed results (the notebook gate sets it), the
         records are then compared with ``<folder>/<notebook>.json`` by
-        :func:`~neuralcontrol.results.compare_records`; a report goes to ``reproduction/<notebook>.json``
-        beside the written file, and :class:`~neuralcontrol.results.ReproductionError` is raised when a value
+        :func:`~neuralcontrol.book.results.compare_records`; a report goes to ``reproduction/<notebook>.json``
+        beside the written file, and :class:`~neuralcontrol.book.results.ReproductionError` is raised when a value
         left its reproduction tolerance (bit for bit when ``$NEURALCONTROL_STRICT`` is ``1``).
         """
         self.path.parent.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, FancyBboxPatch, Polygon, Rectangle
 
-from . import COLORS
+from .style import COLORS
 
 __all__ = ["discrete_time_control", "predator_prey_controller", "continuous_time_control", "block_move"]
 

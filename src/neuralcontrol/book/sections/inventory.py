@@ -1,0 +1,309 @@
+"""§2.3 of the paper: single and dual sourcing with NNCs against exact baselines (Figs. 5 and 6).
+
+Two experiments, each a setup (every parameter: the instance, the network, its training, the evaluation) and
+a function that runs it for one seed: :func:`single_sourcing` and :func:`dual_sourcing`. Both train with
+:func:`train_nnc`; the optima they are scored against are computed once per setup.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from torch import nn
+
+from ...baselines import (BaseStockSolution, CDIGridResult, DPResult, DualSourcingMDP, dual_sourcing_mdp,
+                          evaluate_policy, optimal_base_stock, single_sourcing_policy_cost, solve_average_cost,
+                          state_policy)
+from ...controllers import NNC, BoundedInteger, FloorPositivePart, InitialInventory, InventoryNNC
+from ...dynamics import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period, rollout
+from ..style import COLORS
+from ...training import TrainResult, seed_everything, train
+
+__all__ = ["SingleSourcingSetup", "DualSourcingSetup", "SingleSourcingRun", "DualSourcingRun", "single_sourcing",
+           "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc", "cosine_lr",
+           "policy_table", "exact_grid_table", "plot_single_sourcing", "plot_orders"]
+
+
+@dataclass(frozen=True)
+class SingleSourcingSetup:
+    """Paper §2.3.1: l = 0, h = 5, b = 495, D ~ U{0, 4}; trained on T = 50 periods and M = 128 paths.
+
+    The network is idinn's: one hidden layer of two CELUs, no bias on the output layer (the input
+    layer's bias learns z*), the order ``floor(max(0, .))`` through the straight-through estimator;
+    RMSprop with idinn's learning rates (3e-3 for the network, 0.1 for the initial inventory) at a constant
+    rate, the kept model the one with the lowest training loss. The page scores it on ``eval_paths`` common
+    paths of ``eval_periods`` periods drawn with ``eval_seed``.
+    """
+
+    holding_cost: float = 5.0  # h
+    shortage_cost: float = 495.0  # b
+    lead_time: int = 0  # l
+    demand_low: int = 0
+    demand_high: int = 4
+    hidden: tuple[int, ...] = (2,)
+    periods: int = 50  # T
+    paths: int = 128  # M
+    epochs: int = 2000
+    lr: float = 3e-3
+    initial_lr: float = 0.1
+    optimizer: str = "rmsprop"
+    cosine_decay: bool = False  # True: the learning rate decays along a cosine to 1% (cosine_lr)
+    validate_every: int | None = None  # None: no exact validation, the kept model has the lowest training loss
+    eval_periods: int = 2000
+    eval_paths: int = 256
+    eval_seed: int = 2023
+
+    @property
+    def system(self) -> SingleSourcing:
+        return SingleSourcing(self.holding_cost, self.shortage_cost, self.lead_time)
+
+    @property
+    def demand(self) -> DiscreteDemand:
+        return DiscreteDemand.uniform(self.demand_low, self.demand_high)
+
+    def model(self) -> InventoryNNC:
+        system = self.system
+        policy = NNC(1, n_states=system.n_states, closed_loop=True, hidden=self.hidden, activation=nn.CELU,
+                     output=FloorPositivePart(), output_bias=False)
+        return InventoryNNC(policy, InitialInventory(system.n_states, value=0.0))
+
+
+@dataclass(frozen=True)
+class DualSourcingSetup:
+    """Paper §2.3.2: h = 5, b = 495, c_r = 0, c_e = 20, l_r = 2, l_e = 0, D ~ U{0, 4}.
+
+    The network has the paper's seven hidden CELU layers (128, 64, 32, 16, 8, 4, 2); the training
+    settings are this book's (see the section): orthogonal weights with gain sqrt(2) and zero biases,
+    the output biases set so that the untrained orders are ``initial_orders`` (regular, expedited),
+    Adam with a cosine learning-rate decay to 1%, and the kept model chosen by its exact cost, computed on the
+    DP's truncation (orders in ``0..max_order``) every ``validate_every`` epochs. The page compares the
+    policies on ``test_paths`` common paths of ``test_periods`` periods (drawn with ``test_seed``) from
+    ``I_0 = test_initial_inventory``, and searches the capped dual index grid ``cdi_...`` by simulation on
+    ``cdi_paths`` common paths and exactly.
+    """
+
+    holding_cost: float = 5.0  # h
+    shortage_cost: float = 495.0  # b
+    regular_order_cost: float = 0.0  # c_r
+    expedited_order_cost: float = 20.0  # c_e
+    lead_time_regular: int = 2  # l_r
+    lead_time_expedited: int = 0  # l_e
+    demand_low: int = 0
+    demand_high: int = 4
+    hidden: tuple[int, ...] = (128, 64, 32, 16, 8, 4, 2)
+    max_order: int = 8
+    state_scale: float = 10.0
+    initial_inventory: float = 6.0
+    initial_orders: tuple[float, float] = (2.5, 0.5)
+    weight_gain: float = math.sqrt(2)
+    periods: int = 50  # T
+    paths: int = 256  # M
+    epochs: int = 4000
+    lr: float = 3e-3
+    initial_lr: float = 0.1
+    optimizer: str = "adam"
+    cosine_decay: bool = True  # the learning rate decays along a cosine to 1% (cosine_lr)
+    validate_every: int | None = 10  # the kept model is the one with the lowest exact cost at these epochs
+    test_periods: int = 1000
+    test_paths: int = 500
+    test_seed: int = 500
+    test_initial_inventory: int = 4
+    cdi_expedited_levels: range = range(0, 9)  # S_e
+    cdi_regular_levels: range = range(5, 17)  # S_r
+    cdi_regular_caps: range = range(0, 9)  # cap
+    cdi_periods: int = 1000
+    cdi_warmup: int = 100
+    cdi_paths: int = 16
+    cdi_seed: int = 0
+
+    @property
+    def system(self) -> DualSourcing:
+        return DualSourcing(self.holding_cost, self.shortage_cost, self.regular_order_cost,
+                            self.expedited_order_cost, self.lead_time_regular, self.lead_time_expedited)
+
+    @property
+    def demand(self) -> DiscreteDemand:
+        return DiscreteDemand.uniform(self.demand_low, self.demand_high)
+
+    def mdp(self) -> DualSourcingMDP:
+        """The exact model of the instance, each order in ``0..max_order`` (the network's action set)."""
+        return dual_sourcing_mdp(self.system, self.demand, max_order=self.max_order)
+
+    def cdi_grid(self) -> dict[str, range]:
+        """The capped dual index grid, as :func:`neuralcontrol.cdi_grid_search` takes it."""
+        return dict(expedited_levels=self.cdi_expedited_levels, regular_levels=self.cdi_regular_levels,
+                    regular_caps=self.cdi_regular_caps)
+
+    def model(self) -> InventoryNNC:
+        system = self.system
+        output = BoundedInteger(self.max_order)
+        policy = NNC(2, n_states=system.n_states, closed_loop=True, hidden=self.hidden, activation=nn.CELU,
+                     output=output, state_scale=self.state_scale)
+        layers = [layer for layer in policy.net if isinstance(layer, nn.Linear)]
+        with torch.no_grad():
+            for layer in layers:
+                nn.init.orthogonal_(layer.weight, gain=self.weight_gain)
+                nn.init.zeros_(layer.bias)
+            layers[-1].bias.copy_(torch.tensor([output.logit(q) for q in self.initial_orders]))
+        return InventoryNNC(policy, InitialInventory(system.n_states, value=self.initial_inventory))
+
+
+def cosine_lr(epoch: int, epochs: int) -> float:
+    """The learning-rate factor of epoch ``epoch``: a cosine from 1 at epoch 0 to 0.01 at ``epochs``."""
+    return 0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * epoch / epochs))
+
+
+def train_nnc(setup: SingleSourcingSetup | DualSourcingSetup, seed: int = 0, progress: bool = False) -> TrainResult:
+    """Minimise J3 (the paper's Eq. (20)) on fresh demand paths every epoch. The kept model is the one with the
+    lowest training loss or, with ``setup.validate_every``, the lowest exact long-run cost at those epochs."""
+    system, demand = setup.system, setup.demand
+    seed_everything(seed)
+    model = setup.model()
+    generator = torch.Generator().manual_seed(seed)
+
+    def loss(model: InventoryNNC, epoch: int) -> torch.Tensor:  # J3 on M paths of T periods
+        D = demand.sample((setup.periods, setup.paths, 1), generator=generator)
+        x, u = rollout(system, model.initial(setup.paths), setup.periods, controller=model, w=D)
+        return average_cost_per_period(system, x, u).mean()
+
+    exact = {}
+    if setup.validate_every is not None:  # score the current policy by its exact long-run cost
+        mdp = setup.mdp()
+        exact = dict(validate=lambda model: evaluate_policy(mdp, state_policy(system, model)).average_cost,
+                     validate_every=setup.validate_every)
+
+    groups = [{"params": model.policy.parameters()},
+              {"params": model.initial.parameters(), "lr": setup.initial_lr}]
+    schedule = (lambda epoch: cosine_lr(epoch, setup.epochs)) if setup.cosine_decay else None
+    return train(model, loss, epochs=setup.epochs, lr=setup.lr, optimizer=setup.optimizer, parameters=groups,
+                 lr_lambda=schedule, seed=seed, progress=progress, description="sourcing NNC", **exact)
+
+
+# --- the two experiments ----------------------------------------------------------------------------------------
+
+@lru_cache(maxsize=None)
+def single_sourcing_optimum(setup: SingleSourcingSetup) -> BaseStockSolution:
+    """The optimal base-stock level ``z*`` and its exact cost per period (the same for every seed)."""
+    return optimal_base_stock(setup.system, setup.demand)
+
+
+@dataclass(frozen=True)
+class SingleSourcingRun:
+    """One seed of the single-sourcing experiment: the training (``fit``, whose ``best_model`` is the policy),
+    the rounded learned initial state ``start`` and the policy's ``exact_cost`` from it (None where the learned
+    orders let the inventory grow without bound, so that it has no finite long-run cost), and the ``optimum``."""
+
+    setup: SingleSourcingSetup = field(repr=False)
+    fit: TrainResult = field(repr=False)
+    start: torch.Tensor
+    exact_cost: float | None
+    optimum: float
+
+    @property
+    def policy(self) -> InventoryNNC:
+        return self.fit.best_model
+
+    def values(self) -> dict[str, float]:
+        """What the seed study records: the exact cost, its relative gap to the optimum, whether the inventory
+        stays bounded (1.0, or 0.0 with only ``best_epoch``) and the epoch of the kept model."""
+        if self.exact_cost is None:
+            return {"bounded": 0.0, "best_epoch": self.fit.best_epoch}
+        return {"exact_cost": self.exact_cost, "gap": (self.exact_cost - self.optimum) / self.optimum,
+                "bounded": 1.0, "best_epoch": self.fit.best_epoch}
+
+
+def single_sourcing(seed: int = 0, setup: SingleSourcingSetup = SingleSourcingSetup()) -> SingleSourcingRun:
+    """Fig. 5 for one seed: the NNC trained from ``seed``, its policy valued exactly from its learned start."""
+    fit = train_nnc(setup, seed)
+    start = fit.best_model.initial(1).detach()[0].round()
+    try:
+        cost = single_sourcing_policy_cost(setup.system, setup.demand, fit.best_model, start)
+    except ValueError:  # the learned orders let the inventory grow without bound: no finite long-run cost
+        cost = None
+    return SingleSourcingRun(setup, fit, start, cost, single_sourcing_optimum(setup).cost)
+
+
+@lru_cache(maxsize=None)
+def dual_sourcing_optimum(setup: DualSourcingSetup) -> DPResult:
+    """The optimal average cost ``g*`` by relative value iteration on ``setup.mdp()`` (the same for every seed)."""
+    return solve_average_cost(setup.mdp())
+
+
+@dataclass(frozen=True)
+class DualSourcingRun:
+    """One seed of the dual-sourcing experiment: the training (``fit``; its ``best_loss`` is the exact long-run
+    cost of the kept policy, ``best_model``) and the DP ``optimum`` g*."""
+
+    setup: DualSourcingSetup = field(repr=False)
+    fit: TrainResult = field(repr=False)
+    optimum: float
+
+    @property
+    def policy(self) -> InventoryNNC:
+        return self.fit.best_model
+
+    def values(self) -> dict[str, float]:
+        """What the seed study records: the kept policy's exact cost, its relative gap to g*, and its epoch."""
+        cost = self.fit.best_loss
+        return {"exact_cost": cost, "gap": (cost - self.optimum) / self.optimum, "best_epoch": self.fit.best_epoch}
+
+
+def dual_sourcing(seed: int = 0, setup: DualSourcingSetup = DualSourcingSetup()) -> DualSourcingRun:
+    """Fig. 6 for one seed: the NNC trained from ``seed``, kept at its lowest exact cost, against g*."""
+    fit = train_nnc(setup, seed)
+    return DualSourcingRun(setup, fit, dual_sourcing_optimum(setup).average_cost)
+
+
+# --- tables and figures -----------------------------------------------------------------------------------------
+
+def policy_table(policy, system: SingleSourcing, inventory: range, level: int) -> pd.DataFrame:
+    """The learned order and the base-stock order ``max(0, z - I)`` at each inventory level (l = 0)."""
+    I = torch.tensor(list(inventory), dtype=torch.float32).reshape(-1, 1)
+    with torch.no_grad():
+        q = policy(0, I)[:, 0]
+    return pd.DataFrame({"I": list(inventory), "NNC order": q.int().tolist(),
+                         "base-stock order": torch.relu(level - I[:, 0]).int().tolist()}).set_index("I")
+
+
+def exact_grid_table(result: CDIGridResult) -> pd.DataFrame:
+    """The exact CDI grid (:func:`neuralcontrol.cdi_exact_grid`) as a table, best point first."""
+    table = pd.DataFrame(result.parameters, columns=["S_e", "S_r", "cap"])
+    table["exact cost"] = result.costs
+    return table.sort_values("exact cost", kind="stable").reset_index(drop=True)
+
+
+def plot_single_sourcing(history: list[float], optimum: float, inventory: np.ndarray, orders: np.ndarray) -> plt.Figure:
+    """Fig. 5: (a) cost per period against epochs with the optimum, (b) orders and inventory of one path."""
+    fig, (ax_a, ax_b) = plt.subplots(1, 2)
+    ax_a.plot(np.arange(1, len(history) + 1), history, color=COLORS["nnc"], lw=1, label="NNC (training loss)")
+    ax_a.axhline(optimum, color=COLORS["optimum"], ls="--", label=f"base-stock optimum {optimum:g}")
+    ax_a.set(xscale="log", yscale="log", xlabel="epoch", ylabel="cost per period", title="(a)")
+    ax_a.legend()
+    k = np.arange(len(orders))
+    ax_b.step(k, orders, where="post", color=COLORS["optimum"], label="order $q_k$")
+    ax_b.plot(np.arange(len(inventory)), inventory, color=COLORS["baseline"], ls="--", label="inventory $I_k$")
+    ax_b.set(xlabel="period $k$", ylabel="units", title="(b)")
+    ax_b.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside the panel: the path fills it
+    fig.tight_layout()
+    return fig
+
+
+def plot_orders(orders: dict[str, np.ndarray], periods: int = 100) -> plt.Figure:
+    """Fig. 6: (a) regular and (b) expedited orders over time for each policy."""
+    fig, axes = plt.subplots(1, 2)
+    colors = {"NNC": COLORS["nnc"], "CDI": COLORS["baseline"], "DP": COLORS["optimum"]}
+    for name, u in orders.items():
+        for ax, j in zip(axes, (0, 1)):
+            ax.step(np.arange(periods), u[:periods, j], where="post", color=colors.get(name), lw=1.2,
+                    alpha=0.85, label=name)
+    axes[0].set(xlabel="period $k$", ylabel="regular order $q^r_k$", title="(a)")
+    axes[1].set(xlabel="period $k$", ylabel="expedited order $q^e_k$", title="(b)")
+    axes[0].legend()
+    fig.tight_layout()
+    return fig
