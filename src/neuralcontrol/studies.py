@@ -110,15 +110,13 @@ class Study:
         within: ``within(values) -> bool``: does this seed meet the paper's claim (its tolerance)?
         claim: the paper's claim in words, as the book's table states it.
         paper: the paper's value of ``headline``, where it gives one.
-        check: the values CI recomputes for seed 0, each with its reproduction tolerance (an object whose
-            ``allows(stored, new)`` says whether ``new`` reproduces ``stored``, such as a
-            :class:`Reproduction`).
+        check: the values a re-run must reproduce (the section's page for seed 0, :func:`verify_studies` for
+            others), each with its reproduction tolerance (an object whose ``allows(stored, new)`` says whether
+            ``new`` reproduces ``stored``, such as a :class:`Reproduction`).
         section: the notebook that shows the study.
         scorecard: the recorded results (``PAPER_VALUES`` keys) whose robustness the study measures.
         band: the paper's tolerance around ``paper`` as ``(low, high)``, for the plot.
         log: plot ``headline`` on a log scale.
-        check_run: ``check_run(seed)``, a cheaper computation of just the ``check`` values, where the section's
-            own run is not seed 0 of the study (CI recomputes seed 0 with it).
     """
 
     name: str
@@ -134,7 +132,6 @@ class Study:
     scorecard: tuple[str, ...] = ()
     band: Optional[tuple[float, float]] = None
     log: bool = False
-    check_run: Optional[Callable[[int], Mapping[str, object]]] = None
 
     @property
     def function(self) -> Callable[[int], object]:
@@ -162,7 +159,7 @@ class Study:
     @property
     def code_hash(self) -> str:
         """The hash of the code this study's records come from (:func:`code_hash`)."""
-        return code_hash(self.depends, (self.function,) + ((self.check_run,) if self.check_run else ()))
+        return code_hash(self.depends, (self.function,))
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():
@@ -563,7 +560,7 @@ def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.
     """Check stored records against the current code without rerunning whole studies.
 
     For each study whose records came from other code than the current (or every study, with ``force``), re-run
-    ``k`` of its stored seeds (:func:`verification_seeds`: spread over them, never only seed 0), all studies'
+    ``k`` of its stored seeds (:func:`neuralcontrol.studies.verification_seeds`: spread over them, never only seed 0), all studies'
     seeds on one Dask cluster. When every re-run reproduces its stored values (those ``Study.check`` names within
     their reproduction tolerances, the others exactly where the CPU model is the record's), the records are re-stamped with the current code hash and a ``verified`` entry
     (commit, code hash, seeds re-run, largest relative change, CPU, date); the values and the provenance of the

@@ -125,7 +125,7 @@ def _clone_state(model: nn.Module) -> dict:
 
 @dataclass
 class TrainResult:
-    """What :func:`train` returns.
+    """What :func:`neuralcontrol.train` returns.
 
     ``model`` is the live model after the last step; ``best_model`` a separate copy holding the
     parameters with the lowest recorded loss ``best_loss`` (reached at ``best_epoch``), or, when

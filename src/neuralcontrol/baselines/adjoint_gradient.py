@@ -269,7 +269,7 @@ def adjoint_gradient_method(
 def evaluate_agm(system: Kuramoto, theta0: torch.Tensor, result: AGMResult, *, steps: int = 2000,
                  points: int = 101) -> PhaseEvaluation:
     """The AGM's piecewise-constant control integrated by RK4 at ``T / steps``, piece by piece so that each jump
-    falls on a step (:func:`piecewise_forward`; ``steps`` a multiple of the number of pieces and of
+    falls on a step (``piecewise_forward``; ``steps`` a multiple of the number of pieces and of
     ``points - 1``), the phases kept on ``points`` equally spaced times. The control is given at both ends of
     each piece (``t_u``, ``u``: a step function to plot) and its energy ``int u^2 dt = sum_k u_k^2 w_k`` is exact.
     On the same grid as :func:`neuralcontrol.evaluate_phases` gives for a smooth control, so both compare."""

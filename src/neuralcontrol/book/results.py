@@ -338,7 +338,7 @@ class ReproductionError(AssertionError):
 
 
 def read_records(path: str | os.PathLike) -> list[dict]:
-    """The records of one results file, each checked with :func:`~neuralcontrol.validate_record`; a
+    """The records of one results file, each checked with :func:`validate_record`; a
     ``ValueError`` naming the file when it is missing, not JSON, or not a list of records."""
     path = Path(path)
     try:
@@ -366,7 +366,7 @@ def _relative_change(old: float, new: float) -> Optional[float]:
 
 def compare_records(committed: list[dict], new: list[dict], *, strict: bool = False) -> list[dict]:
     """One row per key of either list: the committed and the new value, the relative change, and whether the
-    new value reproduces the committed one under the key's :class:`Reproduction` (``strict``: identical for
+    new value reproduces the committed one under the key's :class:`neuralcontrol.Reproduction` (``strict``: identical for
     every compared value). A key on one side only, or a status that changed, does not reproduce."""
     old = {r["key"]: r for r in committed}
     now = {r["key"]: r for r in new}

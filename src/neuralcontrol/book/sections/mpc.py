@@ -97,7 +97,7 @@ def stage_cost(setup: Setup, states: slice):
 
 def train_nodec(setup: Setup, seed: int = 0, *, progress: bool = False) -> tuple[NODEC, TrainResult, TrainResult]:
     """The paper's two stages with Adam: ``epochs[0]`` epochs on the error in ``x1``, then ``epochs[1]`` on the
-    error in ``x1`` and ``x2`` (:func:`stage_cost`), each stage keeping its best model. Returns the trained
+    error in ``x1`` and ``x2`` (``stage_cost``), each stage keeping its best model. Returns the trained
     NODEC and the two stages' results."""
     solver = dict(rtol=setup.rtol, atol=setup.atol)
 
