@@ -58,7 +58,8 @@ def test_predator_prey_experiment_trains_tests_and_returns_the_study_values():
 
 def test_predator_prey_learning_rate_decays_along_a_cosine_to_its_floor():
     setup = pp.Setup()
-    factors = [setup.lr_factor(e) for e in range(setup.epochs + 1)]
+    schedule = nc.cosine_schedule(setup.epochs, setup.lr_floor)
+    factors = [schedule(e) for e in range(setup.epochs + 1)]
     # the book's schedule, written out: every seed's recorded training ran with exactly these factors
     assert factors == [0.1 + 0.45 * (1 + math.cos(math.pi * e / 30)) for e in range(31)]
     assert factors[0] == 1.0 and factors[-1] == pytest.approx(setup.lr_floor, abs=1e-15)
@@ -118,8 +119,10 @@ def test_inventory_dual_sourcing_model_starts_at_its_initial_orders():
         orders = model(0, x)
     # the output biases are set so that the untrained orders round (2.5, 0.5) to whole numbers near them
     assert orders.shape == (3, 2) and torch.equal(orders, orders.round())
-    assert inv.cosine_lr(0, setup.epochs) == 1.0 and inv.cosine_lr(setup.epochs, setup.epochs) == pytest.approx(0.01)
-    assert inv.cosine_lr(setup.epochs // 2, setup.epochs) == pytest.approx(0.505)  # halfway down the cosine
+    # the book's schedule, written out: every seed's recorded training ran with exactly these factors
+    schedule = nc.cosine_schedule(setup.epochs, setup.lr_floor)
+    assert [schedule(e) for e in range(setup.epochs + 1)] == [
+        0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * e / 4000)) for e in range(4001)]
 
 
 def test_inventory_dual_sourcing_experiment_keeps_the_exactly_best_policy():

@@ -1,5 +1,7 @@
 """The training loop: seeding, the best model as a true copy, checkpoint and resume, bad input."""
 
+import math
+
 import pytest
 import torch
 from torch import nn
@@ -237,3 +239,21 @@ def test_flushed_subnormals_flushes_inside_the_block_only_and_keeps_normal_gradi
     loss, grads = _dual_sourcing_gradients()
     # a closed loop whose values are all normal trains on the same numbers, to the bit
     assert torch.equal(loss, loss_f) and all(torch.equal(g, g_f) for g, g_f in zip(grads, grads_f))
+
+
+@pytest.mark.parametrize("floor", [0.0, 0.01, 0.1])
+def test_cosine_schedule_is_pytorchs_cosine_annealing_in_closed_form(floor):
+    # CosineAnnealingLR computes the same curve by a recursion of its own: an independent answer, up to rounding
+    epochs, lr = 40, 0.5
+    optimizer = torch.optim.SGD([torch.zeros(1, requires_grad=True)], lr=lr)
+    annealing = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=epochs, eta_min=floor * lr)
+    schedule = nc.cosine_schedule(epochs, floor)
+    for epoch in range(epochs + 1):
+        assert math.isclose(schedule(epoch) * lr, optimizer.param_groups[0]["lr"], rel_tol=1e-12, abs_tol=1e-15)
+        optimizer.step()
+        annealing.step()
+    assert schedule(0) == 1.0 and math.isclose(schedule(epochs), floor, abs_tol=1e-15)
+    with pytest.raises(ValueError, match="floor"):
+        nc.cosine_schedule(10, 1.5)
+    with pytest.raises(ValueError, match="epochs"):
+        nc.cosine_schedule(0)

@@ -21,7 +21,7 @@ __version__ = "0.1.0"
 #: documented there, but not listed in the flat namespace, which lists what a reader calls and builds.
 _FROM_THEIR_LAYER = {"AGMResult", "DirectResult", "SweepResult", "DPResult", "PolicyEvaluation", "BaseStockSolution",
                      "CDIGridResult", "MPCResult", "RemovalGridResult", "ABMGradientCheck", "ControlledRun",
-                     "PhaseEvaluation", "TrainResult", "ClosedLoop", "rk4_step", "J10_OPTIMUM",
+                     "PhaseEvaluation", "TrainResult", "ClosedLoop", "rk4_step", "holding_and_shortage", "J10_OPTIMUM",
                      "CUBIC_VELOCITY_PROBLEM", "RECORD_KEYS", "provenance", "code_hash", "verification_seeds",
                      "records_origin"}
 

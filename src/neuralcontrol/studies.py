@@ -493,8 +493,9 @@ def _compute(tasks: list[tuple[Study, int]], on_record: Callable[[dict], None], 
         own.insert(0, client)
     try:
         # pure=False: each submission its own task; key names the seed, so a retried task is the same task
-        futures = [client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False)
-                   for study, seed in tasks]
+        # priority: the cluster starts the tasks in the order given (the longest first, where the caller sorted)
+        futures = [client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False,
+                                 priority=len(tasks) - i) for i, (study, seed) in enumerate(tasks)]
         bar = tqdm(total=len(futures), desc=description, unit="seed", disable=not progress)
         try:
             for future in as_completed(futures):

@@ -29,8 +29,8 @@ from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
 from .dynamics.continuous import ControlledVectorField, Solution, solve
 
-__all__ = ["TrainResult", "train", "trajectory_loss", "solution_loss", "late_gain", "seed_everything",
-           "default_device", "load_checkpoint", "smallest_lr", "flushed_subnormals"]
+__all__ = ["TrainResult", "train", "trajectory_loss", "solution_loss", "cosine_schedule", "late_gain",
+           "seed_everything", "default_device", "load_checkpoint", "smallest_lr", "flushed_subnormals"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -368,6 +368,16 @@ def solution_loss(
         return sign * cost(solve(system, model, x0, t, **solver)).mean()
 
     return loss_fn
+
+
+def cosine_schedule(epochs: int, floor: float = 0.0) -> Callable[[int], float]:
+    """An ``lr_lambda`` for :func:`train`: the learning rate's factor falls along half a cosine from 1 at epoch 0
+    to ``floor`` at ``epochs``, ``floor + (1 - floor) / 2 * (1 + cos(pi * epoch / epochs))`` (PyTorch's
+    ``CosineAnnealingLR`` with ``eta_min = floor * lr``, in closed form)."""
+    epochs = check_positive_int(epochs, "epochs")
+    if not (isinstance(floor, (int, float)) and not isinstance(floor, bool) and 0.0 <= floor <= 1.0):
+        raise ValueError(f"floor must be a number in [0, 1], got {floor!r}")
+    return lambda epoch: floor + (1 - floor) / 2 * (1 + math.cos(math.pi * epoch / epochs))
 
 
 def late_gain(history: Iterable[float]) -> float:

@@ -23,10 +23,10 @@ from ...baselines import (BaseStockSolution, CDIGridResult, DPResult, DualSourci
 from ...controllers import NNC, BoundedInteger, FloorPositivePart, InitialInventory, InventoryNNC
 from ...dynamics import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period, rollout
 from ..style import COLORS
-from ...training import TrainResult, seed_everything, train
+from ...training import TrainResult, cosine_schedule, seed_everything, train
 
 __all__ = ["SingleSourcingSetup", "DualSourcingSetup", "SingleSourcingRun", "DualSourcingRun", "single_sourcing",
-           "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc", "cosine_lr",
+           "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc",
            "policy_table", "exact_grid_table", "plot_single_sourcing", "plot_orders"]
 
 
@@ -53,7 +53,8 @@ class SingleSourcingSetup:
     lr: float = 3e-3
     initial_lr: float = 0.1
     optimizer: str = "rmsprop"
-    cosine_decay: bool = False  # True: the learning rate decays along a cosine to 1% (cosine_lr)
+    cosine_decay: bool = False  # True: the learning rate decays along a cosine to lr_floor x lr
+    lr_floor: float = 0.01
     validate_every: int | None = None  # None: no exact validation, the kept model has the lowest training loss
     eval_periods: int = 2000
     eval_paths: int = 256
@@ -108,7 +109,8 @@ class DualSourcingSetup:
     lr: float = 3e-3
     initial_lr: float = 0.1
     optimizer: str = "adam"
-    cosine_decay: bool = True  # the learning rate decays along a cosine to 1% (cosine_lr)
+    cosine_decay: bool = True  # the learning rate decays along a cosine to lr_floor x lr (nc.cosine_schedule)
+    lr_floor: float = 0.01
     validate_every: int | None = 10  # the kept model is the one with the lowest exact cost at these epochs
     test_periods: int = 1000
     test_paths: int = 500
@@ -154,11 +156,6 @@ class DualSourcingSetup:
         return InventoryNNC(policy, InitialInventory(system.n_states, value=self.initial_inventory))
 
 
-def cosine_lr(epoch: int, epochs: int) -> float:
-    """The learning-rate factor of epoch ``epoch``: a cosine from 1 at epoch 0 to 0.01 at ``epochs``."""
-    return 0.01 + 0.99 * 0.5 * (1 + math.cos(math.pi * epoch / epochs))
-
-
 def train_nnc(setup: SingleSourcingSetup | DualSourcingSetup, seed: int = 0, progress: bool = False) -> TrainResult:
     """Minimise J3 (the paper's Eq. (20)) on fresh demand paths every epoch. The kept model is the one with the
     lowest training loss or, with ``setup.validate_every``, the lowest exact long-run cost at those epochs."""
@@ -180,7 +177,7 @@ def train_nnc(setup: SingleSourcingSetup | DualSourcingSetup, seed: int = 0, pro
 
     groups = [{"params": model.policy.parameters()},
               {"params": model.initial.parameters(), "lr": setup.initial_lr}]
-    schedule = (lambda epoch: cosine_lr(epoch, setup.epochs)) if setup.cosine_decay else None
+    schedule = cosine_schedule(setup.epochs, setup.lr_floor) if setup.cosine_decay else None
     return train(model, loss, epochs=setup.epochs, lr=setup.lr, optimizer=setup.optimizer, parameters=groups,
                  lr_lambda=schedule, seed=seed, progress=progress, description="sourcing NNC", **exact)
 

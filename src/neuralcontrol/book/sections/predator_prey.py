@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Optional
@@ -17,7 +16,7 @@ from ...controllers.removal import RemovalNNC, removal_control
 from ...dynamics.abm_rollout import controlled_rollout, fit_linear_response
 from ...dynamics.predator_prey import REPLICA, ABMState, PredatorPreyABM, reached_means
 from ..style import COLORS
-from ...training import TrainResult, train
+from ...training import TrainResult, cosine_schedule, train
 
 __all__ = ["Setup", "Calibration", "calibration", "UnseenInstances", "unseen_instances", "PredatorPreyRun",
            "experiment", "free_run", "steady_state", "rule_comparison", "gradient_table", "Evaluation", "evaluate",
@@ -84,10 +83,6 @@ class Setup:
         """``(b*, c*)`` relative to a free steady state ``(b, c)``."""
         return torch.tensor([self.prey_factor * float(free_means[0]), self.predator_factor * float(free_means[1])],
                             dtype=torch.float64)
-
-    def lr_factor(self, epoch: int) -> float:
-        """The learning rate's factor at ``epoch``: a cosine from 1 to ``lr_floor`` over the ``epochs``."""
-        return self.lr_floor + (1 - self.lr_floor) / 2 * (1 + math.cos(math.pi * epoch / self.epochs))
 
 
 def free_run(abm: PredatorPreyABM, steps: int, replicas: int, seed: int) -> tuple[ABMState, torch.Tensor]:
@@ -171,7 +166,8 @@ def experiment(seed: int = 0, setup: Setup = Setup()) -> PredatorPreyRun:
     loss = RemovalLoss(free.abm, free.bank, free.A, free.targets, steps=setup.controlled_steps, last=setup.last,
                        seed=seed)
     fit = train(model, loss, epochs=setup.epochs, lr=setup.lr, seed=seed, progress=False,
-                optimizer_kwargs={"betas": setup.betas}, lr_lambda=setup.lr_factor, description="ABM NNC")
+                optimizer_kwargs={"betas": setup.betas}, lr_lambda=cosine_schedule(setup.epochs, setup.lr_floor),
+                description="ABM NNC")
     reached = loss.record(len(fit.history))  # per epoch: the reached prey and predators, and the w
     w = averaged_w(reached, setup.average_last)  # the controller: the mean w of the last epochs
     test = evaluate(setup, {"trained NNC": w})  # from the unseen instances' states at the onset
