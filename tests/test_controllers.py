@@ -101,7 +101,7 @@ def test_round_ste_forward_and_backward():
 def test_ste_modules_match_functions():
     z = torch.randn(10) * 5
     assert torch.equal(nc.FloorPositivePart()(z), nc.floor_positive_part(z))
-    assert torch.equal(nc.RoundSTE()(z), nc.round_ste(z))
+    assert torch.equal(nc.controllers.RoundSTE()(z), nc.round_ste(z))
 
 
 def test_bounded_integer_forward_and_backward():

@@ -133,6 +133,10 @@ def test_cdi_grid_search_gives_each_point_its_standard_error():
         # the sample standard deviation over the paths over sqrt(paths); 1e-12: float rounding
         assert abs(mean - float(per_path.mean())) < 1e-12
         assert abs(error - float(per_path.std() / 6**0.5)) < 1e-12 and error > 0
+    table = result.table()
+    assert list(table.columns) == ["S_e", "S_r", "cap", "cost", "standard error"]
+    assert table.loc[0, "cost"] == result.costs.min() and table["cost"].is_monotonic_increasing
+    assert table.loc[0, "standard error"] == result.standard_errors[result.costs.argmin()]
     assert math.isnan(cdi_grid_search(system, demand, [4], [9], [3], periods=50, warmup=5, trajectories=1)
                       .standard_errors[0])  # one path: no spread to estimate
 
@@ -217,6 +221,10 @@ def test_the_exact_cdi_grid_scores_each_point_by_its_exact_cost():
         assert cost == nc.evaluate_policy(mdp, policy, initial_inventory=int(s_e)).average_cost
     assert grid.best_cost == grid.costs.min() and grid.best == tuple(int(v) for v in grid.parameters[grid.costs.argmin()])
     assert grid.best_cost > nc.solve_average_cost(mdp).lower_bound  # no CDI point beats the optimum
+    table = grid.table()  # best point first, ties in grid order
+    assert list(table.columns) == ["S_e", "S_r", "cap", "exact cost"]
+    assert table["exact cost"].tolist() == sorted(grid.costs.tolist()) and table.loc[0, "exact cost"] == grid.best_cost
+    assert tuple(table.loc[0, ["S_e", "S_r", "cap"]]) == grid.best
 
 
 def test_policy_costs_score_every_policy_on_the_same_paths():

@@ -384,3 +384,22 @@ def test_evaluate_agm_integrates_the_pieces_and_their_exact_energy():
         evaluate_agm(system, theta0, result, steps=102, points=11)
     with pytest.raises(ValueError, match="points"):
         evaluate_agm(system, theta0, result, steps=100, points=8)
+
+
+def test_lattice_instance_draws_phases_then_frequencies_from_its_seed():
+    from neuralcontrol import Graph, LatticeInstance, critical_coupling
+
+    instance = LatticeInstance(rows=2, cols=3, T=1.0, K_factor=0.5, seed=4, convention="paper", bimodal=True)
+    system, theta0, K_star = instance.build()
+    gen = torch.Generator().manual_seed(4)
+    noise = torch.randn(6, generator=gen, dtype=torch.float64) * 0.2
+    omega = torch.randn(6, generator=gen, dtype=torch.float64) * 0.2
+    # the lower row to +pi/4; the offsets are float32 (torch.where of two Python floats), as every recorded run drew them
+    shift = torch.tensor([1, 1, 1, -1, -1, -1], dtype=torch.float32) * torch.tensor(math.pi / 4, dtype=torch.float32)
+    assert torch.equal(theta0, (noise + shift)[None]) and torch.equal(system.omega, omega)
+    assert K_star == critical_coupling(Graph.lattice(2, 3), omega, "paper") and system.K == 0.5 * K_star
+    assert instance.upper().tolist() == [True] * 3 + [False] * 3 and instance.grid(5)[-1] == 1.0
+    with pytest.raises(ValueError, match="convention"):
+        LatticeInstance(rows=2, cols=3, T=1.0, K_factor=0.5, seed=4, convention="ours")
+    with pytest.raises(ValueError, match="T"):
+        LatticeInstance(rows=2, cols=3, T=0.0, K_factor=0.5, seed=4, convention="paper")

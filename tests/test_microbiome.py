@@ -77,3 +77,31 @@ def test_microbiome_dosing_and_stitch_refuse_bad_input():
         nc.stitch([a, c])
     with pytest.raises(ValueError, match=r"solutions\[1\] must be a Solution"):
         nc.stitch([a, "b"])
+
+
+def write_glv(folder, order=("A", "B")):
+    (folder / "species_parameters.csv").write_text(
+        "index0,abbrev,paper_name,stein_csv_name,growth_rate_b_per_day,clindamycin_susceptibility_eps_per_day,"
+        "targeted_antibiotic_susceptibility\n0,A,Alpha,alpha,0.5,-1.5,0.0\n1,B,Beta,beta,0.25,0.0,-2.0\n")
+    (folder / "interaction_matrix.csv").write_text(
+        f",{order[0]},{order[1]}\n{order[0]},-1.0,0.125\n{order[1]},0.375,-0.5\n")
+    (folder / "initial_conditions_stein_t0.csv").write_text("ic_number,A,B\n1,0.1,0.2\n5,0.3,0.4\n")
+
+
+def test_load_glv_reads_stein_parameters_in_the_species_order(tmp_path):
+    write_glv(tmp_path)
+    data = nc.load_glv(tmp_path, 5)
+    assert data.abbrev == ["A", "B"] and data.names == ["Alpha", "Beta"]
+    assert data.growth.tolist() == [0.5, 0.25] and data.x0.tolist() == [0.3, 0.4]
+    assert data.interactions.tolist() == [[-1.0, 0.125], [0.375, -0.5]]
+    assert data.susceptibility.tolist() == [[-1.5, 0.0], [0.0, -2.0]]  # clindamycin, the targeted antibiotic
+    x = torch.tensor([[0.3, 0.4]], dtype=torch.float64)
+    # dx/dt = x (b + M x) without drugs: (0.3 (0.5 - 0.3 + 0.05), 0.4 (0.25 + 0.1125 - 0.2))
+    rhs = data.system().f(torch.tensor(0.0), x, torch.zeros(1, 2, dtype=torch.float64))
+    # 1e-14: the decimal inputs round in binary
+    assert torch.allclose(rhs, torch.tensor([[0.075, 0.065]], dtype=torch.float64), rtol=1e-14, atol=0)
+    with pytest.raises(ValueError, match="ic_number"):
+        nc.load_glv(tmp_path, 2)
+    write_glv(tmp_path, order=("B", "A"))
+    with pytest.raises(ValueError, match="species order"):
+        nc.load_glv(tmp_path, 5)

@@ -286,6 +286,44 @@ def test_the_gradient_check_compares_surrogates_with_finite_differences():
     assert (check.finite_differences_se >= 0).all() and -1 <= check.cosine("naive") <= 1
     with pytest.raises(ValueError, match="h > 0"):
         nc.abm_gradient_check(abm, bank, (0.01, 0.01), {"naive": eye}, targets, steps=8, last=4, h=(0.0, 0.1), seed=2)
+    table = check.table()
+    assert list(table.index) == ["finite differences", "finite differences (s.e.)", "naive"]
+    assert table.loc["finite differences", "dJ2/dw1"] == check.finite_differences[0]
+    assert table.loc["naive", "dJ2/dw2"] == check.surrogate["naive"][1]
+    assert math.isnan(table.loc["finite differences (s.e.)", "cosine with finite differences"])
+    assert table.loc["naive", "cosine with finite differences"] == check.cosine("naive")
+    assert table.attrs["response"].loc["d/dw2", "predators"] == check.response[1, 1]
+
+
+def test_free_run_is_init_then_run():
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=15)
+    state, counts = abm.free_run(12, replicas=3, seed=4)
+    by_hand = abm.init(3, seed=4)
+    assert torch.equal(counts, abm.run(by_hand, 12)) and counts.shape == (13, 3, 3)
+    assert torch.equal(state.counts(), by_hand.counts()) and state.t == by_hand.t == 12
+
+
+def test_evaluate_removal_runs_every_controller_from_the_same_onset_under_one_seed():
+    abm = nc.PredatorPreyABM(15, initial_prey=60, initial_predators=15)
+    onset, free_counts = abm.free_run(10, replicas=3, seed=0)
+    evaluation = nc.evaluate_removal(abm, onset, free_counts, {"none": (0.0, 0.0), "w": (0.05, 0.1)}, steps=6,
+                                     last=3, seed=7)
+    # no removal is the free ABM continued from the onset states under the same seed
+    free = abm.run(onset.tile(1, seed=7), 6)
+    assert torch.equal(evaluation.controlled["none"], free)
+    assert np.array_equal(evaluation.reached["none"], free[-3:, :, :2].double().mean(0).numpy())
+    assert (evaluation.removed["none"] == 0).all() and (evaluation.removed["w"] >= 0).all()
+    # removal_control removes floor(b w1) prey and floor(c w2) predators: the mean over the last steps
+    counts = evaluation.controlled["w"]
+    expected = torch.stack([(counts[-4:-1, :, 0] * 0.05).floor(), (counts[-4:-1, :, 1] * 0.1).floor()], -1)
+    assert np.array_equal(evaluation.removed["w"], expected.double().mean(0).numpy())
+    whole = evaluation.realisation("w", 1)
+    assert whole.shape == (17, 3) and np.array_equal(whole[:11], free_counts[:, 1].numpy())
+    summary = evaluation.summary()
+    assert list(summary.index) == ["none", "w"]
+    assert summary.loc["w", "prey"] == evaluation.reached["w"][:, 0].mean()
+    with pytest.raises(ValueError, match="last"):
+        nc.evaluate_removal(abm, onset, free_counts, {"w": (0.1, 0.1)}, steps=3, last=4, seed=0)
 
 
 def test_removal_loss_is_j2_of_the_bank_forked_under_the_epoch_seed():

@@ -164,8 +164,8 @@ def test_the_api_page_documents_exactly_the_public_names():
 
 
 #: The package's layers, lowest first: a module imports only from layers below its own.
-LAYERS = [{"_checks"}, {"costs", "conformal", "plotting", "studies"}, {"dynamics"}, {"controllers"},
-          {"baselines", "training"}, {"book"}, {"__init__", "__main__"}]
+LAYERS = [{"_checks"}, {"costs", "conformal", "studies"}, {"dynamics"}, {"controllers"},
+          {"baselines", "training"}, {"plotting"}, {"book"}, {"__init__", "__main__"}]
 #: The book layer's own order (neuralcontrol.book): the sections build on its style and its results, the registry of
 #: studies names the sections, the views read the registry, the command line uses them all.
 BOOK_LAYERS = [{"style", "results"}, {"schematics", "sections"}, {"studies"}, {"views"}, {"reproduce"}, {"__init__"}]

@@ -26,7 +26,7 @@ def small_pp():
 
 def test_predator_prey_free_run_steady_state_and_rules():
     setup = small_pp()
-    state, counts = pp.free_run(setup.abm(), setup.free_steps, replicas=3, seed=0)
+    state, counts = setup.abm().free_run(setup.free_steps, replicas=3, seed=0)
     assert counts.shape == (21, 3, 3) and state.replicas == 3
     means = pp.steady_state(counts, setup.last)
     assert torch.equal(means, counts[-5:, :, :2].double().mean(0))
@@ -63,19 +63,6 @@ def test_predator_prey_learning_rate_decays_along_a_cosine_to_its_floor():
     # the book's schedule, written out: every seed's recorded training ran with exactly these factors
     assert factors == [0.1 + 0.45 * (1 + math.cos(math.pi * e / 30)) for e in range(31)]
     assert factors[0] == 1.0 and factors[-1] == pytest.approx(setup.lr_floor, abs=1e-15)
-
-
-def test_predator_prey_gradient_table():
-    setup = small_pp()
-    free = pp.calibration(setup)
-    targets = torch.tensor([50.0, 10.0], dtype=torch.float64)
-    check = nc.abm_gradient_check(free.abm, free.bank, (0.01, 0.01),
-                                  {"naive, A = I": torch.eye(2, dtype=torch.float64)},
-                                  targets, steps=5, last=3, h=(0.005, 0.005), seed=1)
-    table = pp.gradient_table(check)
-    assert list(table.index) == ["finite differences", "finite differences (s.e.)", "naive, A = I"]
-    assert math.isnan(table.loc["finite differences (s.e.)", "cosine with finite differences"])
-    assert table.loc["naive, A = I", "cosine with finite differences"] == check.cosine("naive, A = I")
 
 
 # ----------------------------------------------------------------------------- §2.3 inventory
@@ -139,13 +126,6 @@ def test_inventory_dual_sourcing_experiment_keeps_the_exactly_best_policy():
     assert run.fit.best_loss >= g.lower_bound - 1e-9  # no policy beats the DP optimum
     exact = nc.evaluate_policy(setup.mdp(), nc.state_policy(setup.system, run.policy)).average_cost
     assert exact == run.fit.best_loss  # the kept model is the validated one
-
-
-def test_inventory_exact_grid_table_is_sorted_best_first():
-    result = nc.cdi_exact_grid(nc.DualSourcing(), nc.DiscreteDemand.uniform(0, 4), [3, 4], [10], [2])
-    table = inv.exact_grid_table(result)
-    assert list(table.columns) == ["S_e", "S_r", "cap", "exact cost"]
-    assert table["exact cost"].is_monotonic_increasing and table.loc[0, "exact cost"] == result.best_cost
 
 
 # ----------------------------------------------------------------------------- §3.1 block move
@@ -214,7 +194,8 @@ def test_microbiome_experiment_trains_from_its_torch_seed_on_j6():
 # ----------------------------------------------------------------------------- §3.3 Kuramoto
 def small_kuramoto(**fields):
     """A 3 x 3 lattice with the section's comparison at a tenth of its steps and pieces."""
-    instance = ku.Instance(rows=3, cols=3, T=0.5, K_factor=0.1, seed=1, theta_std=0.5)  # r(T) = 0.943 uncontrolled
+    instance = nc.LatticeInstance(rows=3, cols=3, T=0.5, K_factor=0.1, seed=1, convention="reference_code",
+                                  theta_std=0.5)  # r(T) = 0.943 uncontrolled
     return ku.Setup(**{"instance": instance, "target_order": 0.95, "steps": 20, "intervals": 10, "lr_tol": 1e-2,
                        "evaluation_steps": 200, "evaluation_points": 11, "repeats": 1, **fields})
 

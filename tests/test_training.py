@@ -257,3 +257,24 @@ def test_cosine_schedule_is_pytorchs_cosine_annealing_in_closed_form(floor):
         nc.cosine_schedule(10, 1.5)
     with pytest.raises(ValueError, match="epochs"):
         nc.cosine_schedule(0)
+
+
+def test_train_members_gives_each_seed_the_run_it_would_have_alone():
+    # a quadratic of an open-loop NNC's schedule: every member's loss is its own, so the summed step is each member's
+    # step, and each best loss equals the one train() records for that seed alone (1e-12: batched products round)
+    target = torch.linspace(-0.5, 0.5, 6, dtype=torch.float64)
+
+    def build():
+        return nc.NNC(1, hidden=(5,), time_range=(0, 5)).double()
+
+    def members_loss(model, epoch):
+        return ((model.schedule(6)[..., 0] - target[:, None]) ** 2).mean(0)  # one loss per member
+
+    together = nc.train_members(build, [3, 8], members_loss, epochs=15, lr=0.05)
+    alone = [nc.train(build, lambda m, e: ((m.schedule(6)[:, 0] - target) ** 2).mean(), epochs=15, lr=0.05,
+                      seed=seed, progress=False).best_loss for seed in (3, 8)]
+    assert together == pytest.approx(alone, rel=1e-12) and together[0] != together[1]
+    with pytest.raises(ValueError, match="one loss per member"):
+        nc.train_members(build, [3, 8], lambda m, e: members_loss(m, e).sum(), epochs=1, lr=0.05)
+    with pytest.raises(ValueError, match="seeds"):
+        nc.train_members(build, [], members_loss, epochs=1, lr=0.05)

@@ -52,7 +52,7 @@ def main():
     state, out["batch"] = timed_run(abm, replicas, steps, seed=1)
 
     print("training epoch ...", flush=True)
-    bank, counts = pp.free_run(abm, 1000 if not args.quick else 300, 8, seed=0)
+    bank, counts = abm.free_run(1000 if not args.quick else 300, 8, seed=0)
     A = nc.fit_linear_response(counts, start=counts.shape[0] // 3)
     targets = setup.targets(pp.steady_state(counts).mean(0))
     model = nc.RemovalNNC((0.005, 0.005))

@@ -16,14 +16,14 @@ from .training import *  # noqa: F401,F403
 
 __version__ = "0.1.0"
 
-#: What the library's functions return or use inside, the §4 problem's data and the seed-study engine's internals:
+#: What the library's functions return, raise or use inside, the §4 problem's data and the seed-study engine's internals:
 #: importable from their layer (``neuralcontrol.baselines.DPResult``, ``neuralcontrol.studies.code_hash``) and
 #: documented there, but not listed in the flat namespace, which lists what a reader calls and builds.
 _FROM_THEIR_LAYER = {"AGMResult", "DirectResult", "SweepResult", "DPResult", "PolicyEvaluation", "BaseStockSolution",
-                     "CDIGridResult", "MPCResult", "RemovalGridResult", "ABMGradientCheck", "ControlledRun",
+                     "CDIGridResult", "MPCResult", "RemovalGridResult", "ABMGradientCheck", "RemovalEvaluation", "ControlledRun",
                      "PhaseEvaluation", "TrainResult", "ClosedLoop", "rk4_step", "holding_and_shortage", "J10_OPTIMUM",
                      "CUBIC_VELOCITY_PROBLEM", "RECORD_KEYS", "provenance", "code_hash", "verification_seeds",
-                     "records_origin"}
+                     "records_origin", "ABMState", "GLVData", "RoundSTE", "DamagedRecords", "conformal_rank"}
 
 __all__ = ["__version__", *(name for layer in (dynamics, costs, controllers, baselines, training, conformal, plotting,
                                                 studies) for name in layer.__all__ if name not in _FROM_THEIR_LAYER)]

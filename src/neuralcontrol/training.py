@@ -24,13 +24,14 @@ from torch import nn
 from tqdm import tqdm  # the plain bar: tqdm.auto warns on stderr in notebooks without ipywidgets
 
 from ._checks import check_device, check_nonnegative_int, check_positive, check_positive_int, check_state
+from .controllers.ensemble import NNCEnsemble
 from .controllers.nnc import NNC
 from .costs import FiniteHorizonCost
 from .dynamics.base import DiscreteTimeSystem, rollout
 from .dynamics.continuous import ControlledVectorField, Solution, solve
 
-__all__ = ["TrainResult", "train", "trajectory_loss", "solution_loss", "cosine_schedule", "late_gain",
-           "seed_everything", "default_device", "load_checkpoint", "smallest_lr", "flushed_subnormals"]
+__all__ = ["TrainResult", "train", "train_members", "trajectory_loss", "solution_loss", "cosine_schedule",
+           "late_gain", "seed_everything", "default_device", "load_checkpoint", "smallest_lr", "flushed_subnormals"]
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "rmsprop": torch.optim.RMSprop, "sgd": torch.optim.SGD}
 
@@ -316,6 +317,33 @@ def train(
     best_model.load_state_dict(best_state)
     return TrainResult(model=model, best_model=best_model, best_loss=best_loss, best_epoch=best_epoch,
                        history=history, resumed_from=resumed_from, validation=validation)
+
+
+def train_members(build: Callable[[], NNC], seeds: Iterable[int], loss_fn: Callable[[NNCEnsemble, int], torch.Tensor],
+                  *, epochs: int, lr: float, optimizer: str = "adam", description: str = "members") -> list[float]:
+    """The best loss of one NNC per seed, every member trained at once as an :class:`~neuralcontrol.NNCEnsemble`
+    (each built by ``build()`` right after :func:`seed_everything` with its seed). ``loss_fn(ensemble, epoch)``
+    returns one loss per member; their sum is minimised, so each member takes the steps it would take alone (up to
+    the rounding of batched products). Each member's loss is recorded before the step, as :func:`train` records."""
+    members = []
+    for seed in seeds:
+        seed_everything(seed)
+        members.append(build())
+    if not members:
+        raise ValueError("seeds must name at least one seed")
+    losses = []
+
+    def summed(model: NNCEnsemble, epoch: int) -> torch.Tensor:
+        per_member = loss_fn(model, epoch)
+        if per_member.shape != (len(members),):
+            raise ValueError(f"loss_fn must return one loss per member, shape ({len(members)},), "
+                             f"got {tuple(per_member.shape)}")
+        losses.append(per_member.detach())
+        return per_member.sum()
+
+    train(NNCEnsemble(members), summed, epochs=epochs, lr=lr, optimizer=optimizer, seed=None, progress=False,
+          description=description)
+    return torch.stack(losses).min(0).values.tolist()
 
 
 def trajectory_loss(

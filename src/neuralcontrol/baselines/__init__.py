@@ -20,8 +20,8 @@ from .inventory import (
 )
 from .mpc import MPCResult, receding_horizon_mpc
 from .pontryagin import SweepResult, beverton_holt_sweep
-from .predator_prey import (ABMGradientCheck, RemovalGridResult, RemovalLoss, abm_gradient_check, averaged_w,
-                            removal_grid_search)
+from .predator_prey import (ABMGradientCheck, RemovalEvaluation, RemovalGridResult, RemovalLoss, abm_gradient_check,
+                            averaged_w, evaluate_removal, removal_grid_search)
 
 __all__ = [
     "cubic_velocity_optimum", "J10_OPTIMUM", "CUBIC_VELOCITY_PROBLEM", "AGMResult", "adjoint_gradient_method", "evaluate_agm",
@@ -31,4 +31,5 @@ __all__ = [
     "cdi_exact_grid", "dual_sourcing_mdp", "state_policy", "simulate_policy", "policy_costs",
     "MPCResult", "receding_horizon_mpc",
     "RemovalLoss", "averaged_w", "RemovalGridResult", "removal_grid_search", "ABMGradientCheck", "abm_gradient_check",
+    "RemovalEvaluation", "evaluate_removal",
 ]

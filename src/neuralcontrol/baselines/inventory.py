@@ -15,6 +15,7 @@ from numbers import Integral
 from typing import Optional, Sequence
 
 import numpy as np
+import pandas as pd
 import torch
 
 from .._checks import check_device, check_nonnegative_int, check_positive_int
@@ -169,6 +170,16 @@ class CDIGridResult:
     def ranked(self, n: int = 10) -> list[tuple[tuple[int, int, int], float]]:
         order = np.argsort(self.costs, kind="stable")[:n]
         return [(tuple(int(v) for v in self.parameters[i]), float(self.costs[i])) for i in order]
+
+    def table(self) -> pd.DataFrame:
+        """The grid as a table, best point first: ``S_e``, ``S_r``, ``cap`` and each point's cost (``"exact cost"``
+        for :func:`cdi_exact_grid`, else ``"cost"`` with its ``"standard error"``)."""
+        table = pd.DataFrame(self.parameters, columns=["S_e", "S_r", "cap"])
+        if self.trajectories:
+            table["cost"], table["standard error"] = self.costs, self.standard_errors
+        else:
+            table["exact cost"] = self.costs
+        return table.sort_values(table.columns[3], kind="stable").reset_index(drop=True)
 
 
 def _cdi_path_costs(system: DualSourcing, params: torch.Tensor, demand: torch.Tensor, warmup: int,

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from numbers import Integral
 
 import numpy as np
+import pandas as pd
 import torch
 
 from .._checks import check_nonnegative_int, check_positive_int
@@ -17,7 +18,7 @@ from ..dynamics.abm_rollout import controlled_rollout
 from ..dynamics.predator_prey import ABMState, PredatorPreyABM, j2_loss, reached_means
 
 __all__ = ["RemovalLoss", "averaged_w", "RemovalGridResult", "removal_grid_search", "ABMGradientCheck",
-           "abm_gradient_check"]
+           "abm_gradient_check", "RemovalEvaluation", "evaluate_removal"]
 
 #: one epoch's record of :class:`RemovalLoss`: the reached prey and predators (averaged over the replicas) and the
 #: ``w = (w1, w2)`` that reached them
@@ -151,6 +152,20 @@ class ABMGradientCheck:
         g, fd = torch.from_numpy(self.surrogate[name]), torch.from_numpy(self.finite_differences)
         return float(g @ (fd / fd.norm()) / g.norm())
 
+    def table(self) -> pd.DataFrame:
+        """One row per estimate: its two components and, for a surrogate, its cosine with the finite differences;
+        ``attrs`` holds the ``response`` of the reached state and its s.e. (``"response s.e."``)."""
+        rows = {"finite differences": self.finite_differences.tolist(),
+                "finite differences (s.e.)": self.finite_differences_se.tolist()}
+        rows.update({name: g.tolist() for name, g in self.surrogate.items()})
+        table = pd.DataFrame(rows, index=["dJ2/dw1", "dJ2/dw2"]).T
+        table["cosine with finite differences"] = [self.cosine(name) if name in self.surrogate else float("nan")
+                                                   for name in table.index]
+        index, columns = ["d/dw1", "d/dw2"], ["prey", "predators"]
+        table.attrs["response"] = pd.DataFrame(self.response, index=index, columns=columns)
+        table.attrs["response s.e."] = pd.DataFrame(self.response_se, index=index, columns=columns)
+        return table
+
 
 def abm_gradient_check(abm: PredatorPreyABM, bank: ABMState, w, surrogates: dict[str, torch.Tensor],
                        targets: torch.Tensor, *, steps: int, last: int, h, seed: int) -> ABMGradientCheck:
@@ -182,3 +197,50 @@ def abm_gradient_check(abm: PredatorPreyABM, bank: ABMState, w, surrogates: dict
         (grad,) = torch.autograd.grad(J, model.theta)
         surrogate[name] = (grad / model.scale).numpy()
     return ABMGradientCheck(fd.numpy(), fd_se.numpy(), surrogate, dm.numpy(), dm_se.numpy())
+
+
+@dataclass
+class RemovalEvaluation:
+    """Removal controllers on the same realisations: their free counts (steps ``0..onset``) and states at the
+    onset, and for each controller its controlled counts (the ``steps`` after the onset), its reached means
+    ``(replicas, 2)`` and the individuals it removed per step over the last steps ``(replicas, 2)``."""
+
+    free_counts: torch.Tensor
+    onset: ABMState
+    controlled: dict[str, torch.Tensor]
+    reached: dict[str, np.ndarray]
+    removed: dict[str, np.ndarray]
+
+    def summary(self) -> pd.DataFrame:
+        """One row per controller: the reached prey and predators (mean and s.d. over the realisations) and the
+        mean number of each removed per step."""
+        rows = []
+        for name, m in self.reached.items():
+            rows.append({"controller": name, "prey": m[:, 0].mean(), "prey sd": m[:, 0].std(ddof=1),
+                         "predators": m[:, 1].mean(), "predators sd": m[:, 1].std(ddof=1),
+                         "prey removed per step": self.removed[name][:, 0].mean(),
+                         "predators removed per step": self.removed[name][:, 1].mean()})
+        return pd.DataFrame(rows).set_index("controller")
+
+    def realisation(self, name: str, replica: int = 0) -> np.ndarray:
+        """One replica's counts over the free and the controlled steps, ``(free + controlled + 1, 3)``."""
+        return torch.cat([self.free_counts[:, replica], self.controlled[name][1:, replica]]).numpy()
+
+
+def evaluate_removal(abm: PredatorPreyABM, onset: ABMState, free_counts: torch.Tensor,
+                     controllers: dict[str, tuple[float, float]], *, steps: int, last: int,
+                     seed: int) -> RemovalEvaluation:
+    """Each removal controller ``w`` (:func:`neuralcontrol.removal_control`) for ``steps`` steps from the states
+    ``onset`` (reached after the free run ``free_counts``), every controller under the same ``seed``; the reached
+    means and removals over the ``last`` steps."""
+    steps, last = check_positive_int(steps, "steps"), check_positive_int(last, "last")
+    if last > steps:
+        raise ValueError(f"last={last} exceeds steps={steps}")
+    controlled, reached, removed = {}, {}, {}
+    for name, w in controllers.items():
+        w = torch.tensor(w, dtype=torch.float64)
+        run = controlled_rollout(abm, onset.tile(1, seed=seed), lambda x: removal_control(x, w), steps)
+        controlled[name] = run.counts
+        reached[name] = reached_means(run.x, last).numpy()
+        removed[name] = run.removed[-last:].double().mean(0).numpy()
+    return RemovalEvaluation(free_counts, onset, controlled, reached, removed)

@@ -6,15 +6,9 @@ from __future__ import annotations
 import matplotlib as mpl
 import matplotlib.pyplot as plt
 
-__all__ = ["BOOK_STYLE", "COLORS", "use_book_style", "plot_seed_values", "setup_table"]
+from ..plotting import COLORS  # the library's figures and the book's name the same roles alike
 
-#: Colours named by role, so every section draws the optimum and the learned controller alike.
-COLORS = {
-    "optimum": "#000000",
-    "nnc": "#d62728",
-    "baseline": "#1f77b4",
-    "reference": "#7f7f7f",
-}
+__all__ = ["BOOK_STYLE", "COLORS", "use_book_style", "plot_seed_values", "setup_table"]
 
 #: The matplotlib settings of every figure in the book (:func:`use_book_style` applies them).
 BOOK_STYLE = {

@@ -31,7 +31,7 @@ from .continuous import ControlledVectorField, check_time_grid, solve
 
 __all__ = ["Graph", "Kuramoto", "coupling", "coupling_jvp", "critical_coupling", "order_parameter",
            "order_parameter_pairs", "sync_loss", "two_phase_loss", "K_STAR_CONVENTIONS", "TerminalPhaseLoss",
-           "PhaseEvaluation", "evaluate_phases"]
+           "PhaseEvaluation", "evaluate_phases", "LatticeInstance"]
 
 
 class Graph:
@@ -416,3 +416,54 @@ def evaluate_phases(system: Kuramoto, controller, theta0: torch.Tensor, t: torch
         return PhaseEvaluation(t=t.cpu().numpy(), theta=theta.cpu().numpy(), t_u=t_u.cpu().numpy(), u=u.cpu().numpy(),
                                order=float(order_parameter(theta_T)[0]), J8=float(sync_loss(system.graph, theta_T)[0]),
                                energy=float(control_energy(u, t_u)))
+
+
+@dataclass(frozen=True)
+class LatticeInstance:
+    """A random instance on a ``rows x cols`` square lattice (:meth:`Graph.lattice`), reproducible from ``seed``:
+    one generator draws first the initial phases ``theta0 ~ N(0, theta_std)`` (with ``bimodal``, the first half of
+    the nodes, the lattice's lower rows, around ``+pi/4`` and the rest around ``-pi/4``), then the frequencies
+    ``omega ~ N(0, omega_std)``. The coupling is ``K = K_factor * K*``, ``K*`` in the given ``convention``
+    (:func:`critical_coupling`; it has no default, as there). ``T``: the horizon of the control problem."""
+
+    rows: int
+    cols: int
+    T: float
+    K_factor: float
+    seed: int
+    convention: str
+    periodic: bool = False
+    theta_std: float = 0.2
+    omega_std: float = 0.2
+    bimodal: bool = False
+
+    def __post_init__(self):
+        check_positive_int(self.rows, "rows"), check_positive_int(self.cols, "cols")
+        check_positive(self.T, "T"), check_nonnegative(self.K_factor, "K_factor")
+        check_nonnegative(self.theta_std, "theta_std"), check_nonnegative(self.omega_std, "omega_std")
+        if self.convention not in K_STAR_CONVENTIONS:
+            raise ValueError(f"convention must be one of {K_STAR_CONVENTIONS}, got {self.convention!r}")
+
+    @property
+    def n(self) -> int:
+        return self.rows * self.cols
+
+    def upper(self) -> torch.Tensor:
+        """The nodes a two-target loss sends to ``+pi/4`` (:func:`two_phase_loss`): the first half."""
+        return torch.arange(self.n) < self.n // 2
+
+    def build(self, dtype=torch.float64, device=None) -> tuple[Kuramoto, torch.Tensor, float]:
+        """``(system, theta0 (1, n), K*)``."""
+        graph = Graph.lattice(self.rows, self.cols, periodic=self.periodic)
+        gen = torch.Generator().manual_seed(self.seed)
+        noise = torch.randn(self.n, generator=gen, dtype=torch.float64) * self.theta_std
+        if self.bimodal:
+            noise = noise + torch.where(self.upper(), math.pi / 4, -math.pi / 4)
+        omega = torch.randn(self.n, generator=gen, dtype=torch.float64) * self.omega_std
+        K_star = critical_coupling(graph, omega, self.convention)
+        system = Kuramoto(graph, omega.to(dtype=dtype, device=device), self.K_factor * K_star)
+        return system, noise[None].to(dtype=dtype, device=device), K_star
+
+    def grid(self, points: int = 101, dtype=torch.float64, device=None) -> torch.Tensor:
+        """``points`` times from 0 to ``T``."""
+        return torch.linspace(0.0, self.T, check_positive_int(points, "points"), dtype=dtype, device=device)

@@ -8,16 +8,20 @@
 
 from __future__ import annotations
 
+import os
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable, Union
 
 import numpy as np
+import pandas as pd
 import torch
 
 from .._checks import check_nonnegative
 from ..costs import ContinuousCost
 from .continuous import ControlledVectorField, Solution
 
-__all__ = ["GeneralizedLotkaVolterra", "Dosing", "treatment_cost"]
+__all__ = ["GeneralizedLotkaVolterra", "Dosing", "treatment_cost", "GLVData", "load_glv"]
 
 Dose = Union[float, Callable[[torch.Tensor], torch.Tensor]]
 
@@ -109,3 +113,40 @@ def treatment_cost(treatment: Solution, after: Solution, *, species: int, mu: fl
     dose = ContinuousCost(running=lambda t, x, u: u[..., drug] ** 2)
     span, treated = after.t[-1] - treatment.t[0], treatment.t[-1] - treatment.t[0]
     return (abundance(treatment) + abundance(after)) / span + mu * dose(treatment) / treated
+
+
+@dataclass
+class GLVData:
+    """A gLV community's parameters in one species order (``names``, short names ``abbrev``): the growth rates
+    ``(n,)``, the interactions ``(n, n)``, each drug's susceptibilities as the columns of ``susceptibility``
+    ``(n, drugs)``, and one initial condition ``x0`` ``(n,)``."""
+
+    names: list[str]
+    abbrev: list[str]
+    growth: np.ndarray
+    interactions: np.ndarray
+    susceptibility: np.ndarray
+    x0: np.ndarray
+
+    def system(self) -> GeneralizedLotkaVolterra:
+        return GeneralizedLotkaVolterra(self.growth, self.interactions, self.susceptibility)
+
+
+def load_glv(folder: str | os.PathLike, ic_number: int) -> GLVData:
+    """Stein et al.'s (2013) parameters and their initial condition ``ic_number`` from the three CSV files of
+    ``folder`` (the repository's ``data/glv``, whose README gives the columns): ``species_parameters.csv`` (growth
+    rates and the susceptibilities to clindamycin and the targeted antibiotic), ``interaction_matrix.csv`` (rows
+    and columns in the species' order, checked) and ``initial_conditions_stein_t0.csv``."""
+    folder = Path(folder)
+    species = pd.read_csv(folder / "species_parameters.csv")
+    M = pd.read_csv(folder / "interaction_matrix.csv", index_col=0)
+    ics = pd.read_csv(folder / "initial_conditions_stein_t0.csv").set_index("ic_number")
+    abbrev = list(species["abbrev"])
+    if list(M.columns) != abbrev or list(M.index) != abbrev:
+        raise ValueError("interaction_matrix.csv is not in the species order of species_parameters.csv")
+    if ic_number not in ics.index:
+        raise ValueError(f"ic_number must be one of {sorted(ics.index)}, got {ic_number!r}")
+    x0 = ics.loc[ic_number, abbrev].to_numpy(dtype=float).copy()
+    eps = species[["clindamycin_susceptibility_eps_per_day", "targeted_antibiotic_susceptibility"]].to_numpy(float)
+    return GLVData(list(species["paper_name"]), abbrev, species["growth_rate_b_per_day"].to_numpy(float),
+                   M.to_numpy(float), eps, x0)

@@ -408,6 +408,12 @@ class PredatorPreyABM:
             state._sizes = (prey, predators, sizes)
         return state
 
+    def free_run(self, steps: int, replicas: int, seed: int) -> tuple[ABMState, torch.Tensor]:
+        """``replicas`` fresh realisations (:meth:`init` with ``seed``) run free for ``steps`` steps: their state
+        after them and the counts ``(steps + 1, replicas, 3)``."""
+        state = self.init(replicas, seed)
+        return state, self.run(state, steps)
+
     def run(self, state: ABMState, steps: int, progress: bool = False) -> torch.Tensor:
         """Run ``steps`` free steps; returns the counts ``(steps + 1, replicas, 3)`` (prey, predators,
         rich cells) at steps ``t, ..., t + steps``."""

@@ -12,10 +12,10 @@ import torch
 from torch import nn
 
 from ...baselines import DirectResult, SweepResult, best_constant_control, beverton_holt_sweep, direct_optimum
-from ...controllers import NNC, NNCEnsemble, SigmoidBound
+from ...controllers import NNC, SigmoidBound
 from ...dynamics import BevertonHolt, harvest_benefit, rollout
 from ..style import COLORS
-from ...training import TrainResult, late_gain, seed_everything, train, trajectory_loss
+from ...training import TrainResult, late_gain, train, train_members, trajectory_loss
 
 __all__ = ["NNCConfig", "Setup", "BevertonHoltRun", "experiment", "train_nnc", "optimal_harvest", "direct_harvest",
            "best_losses", "initialisation_study", "best_constant_harvest", "x0_sweep",
@@ -127,26 +127,17 @@ def experiment(seed: int = 0, setup: Setup = Setup()) -> BevertonHoltRun:
 
 
 def best_losses(setup: Setup, seeds) -> list[float]:
-    """The best training loss ``-J1`` of :func:`train_nnc` for each seed, every seed trained at once as one
-    :class:`~neuralcontrol.controllers.NNCEnsemble` (each member built after its own seed; the same losses
-    as one run per seed, up to the rounding of batched products)."""
+    """The best training loss ``-J1`` of :func:`train_nnc` for each seed, every seed trained at once
+    (:func:`neuralcontrol.train_members`)."""
     config = setup.config
-    members = []
-    for seed in seeds:
-        seed_everything(seed)
-        members.append(config.controller(setup.T))
-    x0 = setup.initial_state().expand(len(members), 1)
-    losses = []
+    x0 = setup.initial_state().expand(len(tuple(seeds)), 1)
 
-    def loss_fn(model: NNCEnsemble, epoch: int) -> torch.Tensor:
+    def loss_fn(model, epoch: int) -> torch.Tensor:  # one loss per member
         x, u = rollout(setup.system, x0, setup.T, u=model.schedule(setup.T))
-        J = -setup.J1(x, u)  # one loss per member, recorded before the step as train() records its loss
-        losses.append(J.detach())
-        return J.sum()
+        return -setup.J1(x, u)
 
-    train(NNCEnsemble(members), loss_fn, epochs=config.epochs, lr=config.lr, optimizer=config.optimizer,
-          seed=None, progress=False, description="Beverton-Holt NNC seeds")
-    return torch.stack(losses).min(0).values.tolist()
+    return train_members(lambda: config.controller(setup.T), seeds, loss_fn, epochs=config.epochs, lr=config.lr,
+                         optimizer=config.optimizer, description="Beverton-Holt NNC seeds")
 
 
 def initialisation_study(setup: Setup) -> pd.DataFrame:

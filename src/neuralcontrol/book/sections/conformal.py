@@ -8,17 +8,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
 from ...conformal import conformal_intervals, repeated_coverage
 from ...dynamics import CubicVelocity
 from ...dynamics.continuous import euler_maruyama
-from ..style import COLORS
 from . import mpc
 
-__all__ = ["Setup", "ConformalRun", "experiment", "noisy_trajectories", "plot_figure14"]
+__all__ = ["Setup", "ConformalRun", "experiment", "noisy_trajectories"]
 
 
 @dataclass(frozen=True)
@@ -101,17 +99,3 @@ def experiment(seed: int = 0, setup: Setup = Setup()) -> ConformalRun:
                                                          calibration=setup.calibration, test=setup.test)
     return ConformalRun(setup, seed, nodec, predictor, calibration, test, lower, upper, per_entry, overall,
                         simultaneous)
-
-
-def plot_figure14(t: np.ndarray, predictor: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                  test_paths: np.ndarray) -> plt.Figure:
-    """Fig. 14: the mean path, the 90 % bands and test paths, one panel per state."""
-    fig, axes = plt.subplots(1, 2)
-    for i, ax in enumerate(axes):
-        ax.plot(t, test_paths[:, :, i].T, color=COLORS["reference"], lw=0.5, alpha=0.5)
-        ax.fill_between(t, lower[:, i], upper[:, i], color=COLORS["baseline"], alpha=0.25, label="90 % interval")
-        ax.plot(t, predictor[:, i], color=COLORS["baseline"], lw=2, label="mean of $M$ paths")
-        ax.set(xlabel="$t$", ylabel=f"$x_{i + 1}(t)$", title=f"({'ab'[i]}) $x_{i + 1}$")
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    return fig

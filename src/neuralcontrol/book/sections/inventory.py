@@ -11,23 +11,20 @@ import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
-import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 import torch
 from torch import nn
 
-from ...baselines import (BaseStockSolution, CDIGridResult, DPResult, DualSourcingMDP, dual_sourcing_mdp,
+from ...baselines import (BaseStockSolution, DPResult, DualSourcingMDP, dual_sourcing_mdp,
                           evaluate_policy, optimal_base_stock, single_sourcing_policy_cost, solve_average_cost,
                           state_policy)
 from ...controllers import NNC, BoundedInteger, FloorPositivePart, InitialInventory, InventoryNNC
 from ...dynamics import DiscreteDemand, DualSourcing, SingleSourcing, average_cost_per_period, rollout
-from ..style import COLORS
 from ...training import TrainResult, cosine_schedule, seed_everything, train
 
 __all__ = ["SingleSourcingSetup", "DualSourcingSetup", "SingleSourcingRun", "DualSourcingRun", "single_sourcing",
            "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc",
-           "policy_table", "exact_grid_table", "plot_single_sourcing", "plot_orders"]
+           "policy_table"]
 
 
 @dataclass(frozen=True)
@@ -257,7 +254,7 @@ def dual_sourcing(seed: int = 0, setup: DualSourcingSetup = DualSourcingSetup())
     return DualSourcingRun(setup, fit, dual_sourcing_optimum(setup).average_cost)
 
 
-# --- tables and figures -----------------------------------------------------------------------------------------
+# --- the single-sourcing policy against the base-stock policy -----------------------------------------------
 
 def policy_table(policy, system: SingleSourcing, inventory: range, level: int) -> pd.DataFrame:
     """The learned order and the base-stock order ``max(0, z - I)`` at each inventory level (l = 0)."""
@@ -266,41 +263,3 @@ def policy_table(policy, system: SingleSourcing, inventory: range, level: int) -
         q = policy(0, I)[:, 0]
     return pd.DataFrame({"I": list(inventory), "NNC order": q.int().tolist(),
                          "base-stock order": torch.relu(level - I[:, 0]).int().tolist()}).set_index("I")
-
-
-def exact_grid_table(result: CDIGridResult) -> pd.DataFrame:
-    """The exact CDI grid (:func:`neuralcontrol.cdi_exact_grid`) as a table, best point first."""
-    table = pd.DataFrame(result.parameters, columns=["S_e", "S_r", "cap"])
-    table["exact cost"] = result.costs
-    return table.sort_values("exact cost", kind="stable").reset_index(drop=True)
-
-
-def plot_single_sourcing(history: list[float], optimum: float, inventory: np.ndarray, orders: np.ndarray) -> plt.Figure:
-    """Fig. 5: (a) cost per period against epochs with the optimum, (b) orders and inventory of one path."""
-    fig, (ax_a, ax_b) = plt.subplots(1, 2)
-    ax_a.plot(np.arange(1, len(history) + 1), history, color=COLORS["nnc"], lw=1, label="NNC (training loss)")
-    ax_a.axhline(optimum, color=COLORS["optimum"], ls="--", label=f"base-stock optimum {optimum:g}")
-    ax_a.set(xscale="log", yscale="log", xlabel="epoch", ylabel="cost per period", title="(a)")
-    ax_a.legend()
-    k = np.arange(len(orders))
-    ax_b.step(k, orders, where="post", color=COLORS["optimum"], label="order $q_k$")
-    ax_b.plot(np.arange(len(inventory)), inventory, color=COLORS["baseline"], ls="--", label="inventory $I_k$")
-    ax_b.set(xlabel="period $k$", ylabel="units", title="(b)")
-    ax_b.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)  # beside the panel: the path fills it
-    fig.tight_layout()
-    return fig
-
-
-def plot_orders(orders: dict[str, np.ndarray], periods: int = 100) -> plt.Figure:
-    """Fig. 6: (a) regular and (b) expedited orders over time for each policy."""
-    fig, axes = plt.subplots(1, 2)
-    colors = {"NNC": COLORS["nnc"], "CDI": COLORS["baseline"], "DP": COLORS["optimum"]}
-    for name, u in orders.items():
-        for ax, j in zip(axes, (0, 1)):
-            ax.step(np.arange(periods), u[:periods, j], where="post", color=colors.get(name), lw=1.2,
-                    alpha=0.85, label=name)
-    axes[0].set(xlabel="period $k$", ylabel="regular order $q^r_k$", title="(a)")
-    axes[1].set(xlabel="period $k$", ylabel="expedited order $q^e_k$", title="(b)")
-    axes[0].legend()
-    fig.tight_layout()
-    return fig

@@ -3,69 +3,22 @@
 
 from __future__ import annotations
 
-import math
 import statistics
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache, partial
 
-import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 import torch
 from torch import nn
 
 from ...baselines.adjoint_gradient import AGMResult, adjoint_gradient_method, evaluate_agm
 from ...controllers import NODEC
-from ...dynamics.kuramoto import (Graph, Kuramoto, PhaseEvaluation, TerminalPhaseLoss, critical_coupling,
-                                  evaluate_phases)
+from ...dynamics.kuramoto import Kuramoto, LatticeInstance, PhaseEvaluation, TerminalPhaseLoss, evaluate_phases
 from ...training import TrainResult, smallest_lr, train
-from ..style import COLORS
 
-__all__ = ["Instance", "Setup", "experiment", "ComparisonRun", "nodec_controller", "NODECRun", "train_nodec",
-           "agm_start", "train_agm", "evaluate", "SETUPS", "Comparison", "compare_methods", "plot_figure12", "plot_comparison"]
-
-
-@dataclass(frozen=True)
-class Instance:
-    """A lattice instance. Phases and frequencies are drawn from one generator seeded with ``seed``:
-    first ``theta0`` (``N(0, theta_std)``, or with ``bimodal`` the first half of the nodes, the lattice's
-    lower rows, around ``+pi/4`` and the rest around ``-pi/4``), then ``omega ~ N(0, omega_std)``.
-    ``K = K_factor * K*`` with ``K*`` in the given convention (:func:`neuralcontrol.critical_coupling`)."""
-
-    rows: int
-    cols: int
-    T: float
-    K_factor: float
-    seed: int
-    periodic: bool = False
-    theta_std: float = 0.2
-    omega_std: float = 0.2
-    bimodal: bool = False
-    convention: str = "reference_code"
-
-    @property
-    def n(self) -> int:
-        return self.rows * self.cols
-
-    def upper(self) -> torch.Tensor:
-        """The nodes sent to ``+pi/4`` by the two-target loss: the first half."""
-        return torch.arange(self.n) < self.n // 2
-
-    def build(self, dtype=torch.float64, device=None) -> tuple[Kuramoto, torch.Tensor, float]:
-        """``(system, theta0 (1, n), K*)``."""
-        graph = Graph.lattice(self.rows, self.cols, periodic=self.periodic)
-        gen = torch.Generator().manual_seed(self.seed)
-        noise = torch.randn(self.n, generator=gen, dtype=torch.float64) * self.theta_std
-        if self.bimodal:
-            noise = noise + torch.where(self.upper(), math.pi / 4, -math.pi / 4)
-        omega = torch.randn(self.n, generator=gen, dtype=torch.float64) * self.omega_std
-        K_star = critical_coupling(graph, omega, self.convention)
-        system = Kuramoto(graph, omega.to(dtype=dtype, device=device), self.K_factor * K_star)
-        return system, noise[None].to(dtype=dtype, device=device), K_star
-
-    def grid(self, points: int = 101, dtype=torch.float64, device=None) -> torch.Tensor:
-        return torch.linspace(0.0, self.T, points, dtype=dtype, device=device)
+__all__ = ["Setup", "experiment", "ComparisonRun", "nodec_controller", "NODECRun", "train_nodec",
+           "agm_start", "train_agm", "evaluate", "SETUPS", "Comparison", "compare_methods"]
 
 
 @dataclass(frozen=True)
@@ -86,7 +39,8 @@ class Setup:
     ``repeats`` runs (``reference_repeats`` for the slow reference set-up of the AGM).
     """
 
-    instance: Instance = Instance(rows=50, cols=50, T=0.5, K_factor=0.1, seed=1)
+    instance: LatticeInstance = LatticeInstance(rows=50, cols=50, T=0.5, K_factor=0.1, seed=1,
+                                                convention="reference_code")
     target_order: float = 0.9999
     steps: int = 200
     intervals: int = 100
@@ -103,7 +57,7 @@ class Setup:
 
 
 @lru_cache(maxsize=None)
-def _built(instance: Instance) -> tuple[Kuramoto, torch.Tensor, float]:
+def _built(instance: LatticeInstance) -> tuple[Kuramoto, torch.Tensor, float]:
     """The instance's system, theta0 and K*: the same for every seed."""
     return instance.build()
 
@@ -297,40 +251,3 @@ def compare_methods(setup: Setup, run: ComparisonRun, *, setups=tuple(SETUPS), r
                      "forward evaluations": result.evaluations["forward"] if is_agm else result.evaluations,
                      "adjoint evaluations": result.evaluations["adjoint"] if is_agm else None})
     return Comparison(table=pd.DataFrame(rows), controls=controls)
-
-
-def plot_figure12(instance: Instance, runs: dict[str, PhaseEvaluation]) -> plt.Figure:
-    """Fig. 12: phases over time (top) and the final phase map on the lattice (bottom), one column per
-    run. The map's origin is the lower left, so the first half of the nodes (sent to +pi/4) is the
-    lower half of the image, as in the paper's figure."""
-    fig, axes = plt.subplots(2, len(runs), figsize=(8.0, 6.0), gridspec_kw={"height_ratios": [1, 1.1]},
-                             layout="constrained")
-    letters = "abcdef"
-    for k, (title, ev) in enumerate(runs.items()):
-        ax = axes[0, k]
-        ax.plot(ev.t, ev.theta[:, ::8], color=COLORS["nnc"], lw=0.3, alpha=0.35)
-        for ref in (-math.pi / 4, 0.0, math.pi / 4):
-            ax.axhline(ref, color="black", ls="--", lw=0.8)
-        ax.set(xlabel="$t$", ylabel=r"$\theta_i(t)$" if k == 0 else None, title=f"({letters[k]}) {title}",
-               ylim=(-math.pi, math.pi))
-        ax = axes[1, k]
-        image = ax.imshow(ev.theta[-1].reshape(instance.rows, instance.cols), origin="lower", cmap="RdBu",
-                          vmin=-math.pi / 2, vmax=math.pi / 2)
-        ax.set(title=f"({letters[k + len(runs)]}) " + r"$\theta_i(T)$", xticks=[], yticks=[])
-    fig.colorbar(image, ax=axes[1, :].tolist(), shrink=0.8, label=r"$\theta_i(T)$")
-    return fig
-
-
-def plot_comparison(controls: dict[str, PhaseEvaluation]) -> plt.Figure:
-    """The n = 2500 comparison: (a) the controls, (b) 1 - r(t), one line per named evaluation."""
-    fig, (ax_u, ax_r) = plt.subplots(1, 2)
-    styles = [(COLORS["baseline"], "-"), (COLORS["nnc"], "--"), (COLORS["reference"], ":")]
-    for (name, ev), (color, ls) in zip(controls.items(), styles):
-        ax_u.plot(ev.t_u, ev.u, color=color, ls=ls, label=name)
-        r = np.abs(np.exp(1j * ev.theta).mean(1))
-        ax_r.plot(ev.t, 1 - r, color=color, ls=ls, label=name)
-    ax_u.set(xlabel="$t$", ylabel="$u(t)$", title="(a) control")
-    ax_r.set(xlabel="$t$", ylabel="$1 - r(t)$", yscale="log", title="(b) order parameter")
-    ax_u.legend(fontsize=8)
-    fig.tight_layout()
-    return fig

@@ -7,21 +7,17 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Callable, Optional
 
-import matplotlib.pyplot as plt
-import numpy as np
-import pandas as pd
 import torch
-
 from torch import nn
 
 from ...controllers import NODEC
-from ...dynamics import Dosing, GeneralizedLotkaVolterra, Solution, solve_piecewise, stitch
-from ...dynamics.lotka_volterra import treatment_cost
+from ...dynamics import Dosing, GeneralizedLotkaVolterra, Solution, solve_piecewise
+from ...dynamics.lotka_volterra import GLVData, load_glv, treatment_cost
 from ..results import project_root
 from ...training import TrainResult, late_gain, train
 
-__all__ = ["Schedule", "Setup", "GLVData", "load_glv", "Instance", "instance", "untreated_course", "course", "j6",
-           "MicrobiomeRun", "experiment", "plot_parameters", "plot_course"]
+__all__ = ["Schedule", "Setup", "load_data", "Instance", "instance", "untreated_course", "course", "j6",
+           "MicrobiomeRun", "experiment"]
 
 CDIF = 8  # C. difficile, the paper's x_9
 ACTIVATIONS = {"ELU": nn.ELU, "ReLU": nn.ReLU}
@@ -75,37 +71,12 @@ class Setup:
                      output=ACTIVATIONS[self.output]()).double()
 
 
-@dataclass
-class GLVData:
-    """Stein et al. (2013) parameters in Stein's species order, the two drugs as the columns of
-    ``susceptibility`` (clindamycin, the targeted antibiotic), and the initial condition ``x0``."""
-
-    names: list[str]
-    abbrev: list[str]
-    growth: np.ndarray
-    interactions: np.ndarray
-    susceptibility: np.ndarray
-    x0: np.ndarray
-
-    def system(self) -> GeneralizedLotkaVolterra:
-        return GeneralizedLotkaVolterra(self.growth, self.interactions, self.susceptibility)
-
-
-def load_glv(setup: Setup, folder: Optional[Path] = None) -> GLVData:
-    """The parameters and the initial condition of ``setup`` from ``folder`` (default: the repository's
-    ``data/glv``)."""
-    folder = Path(folder) if folder is not None else project_root() / "data" / "glv"
-    species = pd.read_csv(folder / "species_parameters.csv")
-    M = pd.read_csv(folder / "interaction_matrix.csv", index_col=0)
-    ics = pd.read_csv(folder / "initial_conditions_stein_t0.csv").set_index("ic_number")
-    abbrev = list(species["abbrev"])
-    if list(M.columns) != abbrev or list(M.index) != abbrev:
-        raise ValueError("interaction_matrix.csv is not in the species order of species_parameters.csv")
-    x0 = ics.loc[setup.ic_number, abbrev].to_numpy(dtype=float).copy()
-    x0[CDIF] = setup.cdif_seed
-    eps = species[["clindamycin_susceptibility_eps_per_day", "targeted_antibiotic_susceptibility"]].to_numpy(float)
-    return GLVData(list(species["paper_name"]), abbrev, species["growth_rate_b_per_day"].to_numpy(float),
-                   M.to_numpy(float), eps, x0)
+def load_data(setup: Setup, folder: Optional[Path] = None) -> GLVData:
+    """Stein et al.'s parameters and the initial condition of ``setup`` (:func:`neuralcontrol.load_glv`) from
+    ``folder`` (default: the repository's ``data/glv``), C. difficile set to ``setup.cdif_seed``."""
+    data = load_glv(folder if folder is not None else project_root() / "data" / "glv", setup.ic_number)
+    data.x0[CDIF] = setup.cdif_seed
+    return data
 
 
 @dataclass
@@ -120,7 +91,7 @@ class Instance:
 @lru_cache(maxsize=None)
 def instance(setup: Setup) -> Instance:
     """The instance of ``setup`` (the same for every seed: loaded once per process and setup)."""
-    data = load_glv(setup)
+    data = load_data(setup)
     return Instance(data=data, system=data.system(), x0=torch.tensor(data.x0, dtype=torch.float64)[None])
 
 
@@ -177,48 +148,3 @@ def experiment(seed: int = 0, setup: Setup = Setup()) -> MicrobiomeRun:
     fit = train(setup.controller, loss_fn, epochs=setup.epochs, lr=setup.lr, seed=setup.torch_seed + seed,
                 progress=False, description="gLV NODEC")
     return MicrobiomeRun(setup=setup, fit=fit)
-
-
-def plot_parameters(data: GLVData) -> plt.Figure:
-    """Fig. 10: growth rates, clindamycin susceptibilities and the interaction matrix."""
-    fig, axes = plt.subplots(1, 3, figsize=(8.0, 4.4), gridspec_kw={"width_ratios": [1, 1, 4]})
-    n = len(data.abbrev)
-    panels = [(data.growth[:, None], "(a) growth rate $b_i$"),
-              (data.susceptibility[:, :1], r"(b) susceptibility $\epsilon_i$"),
-              (data.interactions, "(c) interactions $m_{ij}$")]
-    for ax, (values, title) in zip(axes, panels):
-        limit = np.abs(values).max()
-        image = ax.imshow(values, cmap="RdBu", vmin=-limit, vmax=limit, aspect="auto")
-        ax.set_yticks(range(n), data.abbrev, fontsize=9)
-        ax.set_xticks(range(values.shape[1]), data.abbrev if values.shape[1] == n else [""] * values.shape[1],
-                      rotation=90, fontsize=9)
-        ax.set_title(title)
-        ax.grid(False)
-        fig.colorbar(image, ax=ax, fraction=0.08 if values.shape[1] == 1 else 0.04)
-    fig.tight_layout()
-    return fig
-
-
-def plot_course(courses: dict[str, list[Solution]], data: GLVData, setup: Setup) -> plt.Figure:
-    """Fig. 11: abundances over the course for each protocol (log scale), the treatment days shaded."""
-    # two courses to a row at the book's width, so that titles, ticks and legend keep their size on the page;
-    # the legend takes the panel left free (or a row of its own)
-    rows = (len(courses) + 2) // 2
-    fig, axes = plt.subplots(rows, 2, figsize=(8.0, 3.3 * rows), squeeze=False)
-    panels = axes.ravel()
-    colors = plt.cm.tab20(np.linspace(0, 1, len(data.abbrev)))
-    for ax, (title, pieces) in zip(panels, courses.items()):
-        whole = stitch(pieces)
-        t, x = whole.t.numpy(), whole.x[:, 0].detach().numpy()
-        for i, name in enumerate(data.abbrev):
-            ax.semilogy(t, np.maximum(x[:, i], 1e-12), color="k" if i == CDIF else colors[i],
-                        lw=2.2 if i == CDIF else 1.0, label=name)
-        ax.axvspan(setup.schedule.start, setup.schedule.stop, color="#dddddd", zorder=0)
-        ax.set(xlabel="time (days)", ylabel="abundance", title=title, ylim=(1e-12, 20))
-    legend = panels[len(courses)]
-    legend.axis("off")
-    legend.legend(*panels[0].get_legend_handles_labels(), ncol=2, loc="center", fontsize=9, frameon=False)
-    for ax in panels[len(courses) + 1:]:
-        ax.axis("off")
-    fig.tight_layout()
-    return fig

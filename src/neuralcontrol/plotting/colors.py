@@ -1,0 +1,13 @@
+"""Colours named by role, so every figure draws the optimum, the learned controller, a baseline and a reference
+alike."""
+
+__all__ = ["COLORS"]
+
+#: The colour of each role in every figure: the optimum, the learned controller (NNC or NODEC), a baseline method,
+#: a reference (a target, a bound, a sample of paths).
+COLORS = {
+    "optimum": "#000000",
+    "nnc": "#d62728",
+    "baseline": "#1f77b4",
+    "reference": "#7f7f7f",
+}
