@@ -1,7 +1,7 @@
-"""Figures: :func:`save_figure` writes citable figure files, and one module per system draws what that system's
-library functions return (a Kuramoto lattice's phases, an ABM's grid and counts, a gLV course, sourcing orders,
-conformal bands), with colours named by role (:data:`COLORS`). The flat namespace takes ``save_figure`` only; the
-figures are called from here, ``neuralcontrol.plotting.abm_snapshot(...)``."""
+"""Figures: :func:`save_figure` writes citable figure files, and the figures of what the library's functions return:
+states and controls of several controllers, a Kuramoto lattice's phases, an ABM's grid and counts, a gLV course,
+sourcing orders and conformal bands, with colours named by role (:data:`COLORS`). The flat namespace takes
+``save_figure`` only; the figures are called from here, ``neuralcontrol.plotting.states_and_controls(...)``."""
 
 from .colors import COLORS
 from .conformal import conformal_bands
@@ -10,9 +10,10 @@ from .inventory import learning_curve_and_path, sourcing_orders
 from .kuramoto import controls_and_order, phases_and_map
 from .lotka_volterra import glv_courses, glv_parameters
 from .predator_prey import abm_counts, abm_snapshot, removal_loss_surface, removal_training
+from .trajectories import Trace, states_and_controls
 
 __all__ = ["save_figure"]
 
 #: The figures, by module: what ``neuralcontrol.plotting`` holds besides ``save_figure``.
-FIGURES = ["conformal_bands", "learning_curve_and_path", "sourcing_orders", "controls_and_order", "phases_and_map",
+FIGURES = ["Trace", "states_and_controls", "conformal_bands", "learning_curve_and_path", "sourcing_orders", "controls_and_order", "phases_and_map",
            "glv_courses", "glv_parameters", "abm_counts", "abm_snapshot", "removal_loss_surface", "removal_training"]

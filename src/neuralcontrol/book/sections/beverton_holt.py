@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
-import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 import torch
 from torch import nn
@@ -14,12 +12,10 @@ from torch import nn
 from ...baselines import DirectResult, SweepResult, best_constant_control, beverton_holt_sweep, direct_optimum
 from ...controllers import NNC, SigmoidBound
 from ...dynamics import BevertonHolt, harvest_benefit, rollout
-from ..style import COLORS
 from ...training import TrainResult, late_gain, train, train_members, trajectory_loss
 
 __all__ = ["NNCConfig", "Setup", "BevertonHoltRun", "experiment", "train_nnc", "optimal_harvest", "direct_harvest",
-           "best_losses", "initialisation_study", "best_constant_harvest", "x0_sweep",
-           "plot_population_and_control", "plot_x0_sweep"]
+           "best_losses", "initialisation_study", "best_constant_harvest", "x0_sweep"]
 
 
 @dataclass(frozen=True)
@@ -171,34 +167,3 @@ def x0_sweep(setup: Setup) -> tuple[pd.DataFrame, dict[float, SweepResult]]:
                      "u_0": float(sweep.u[0]), "u_T-1": float(sweep.u[-1]),
                      "x grows first": bool(sweep.x[1] > sweep.x[0])})
     return pd.DataFrame(rows).set_index("x0"), sweeps
-
-
-def plot_population_and_control(run: BevertonHoltRun) -> plt.Figure:
-    """Fig. 2: (a) population x_k and (b) control u_k, optimal control against the NNC."""
-    fig, (ax_x, ax_u) = plt.subplots(1, 2)
-    T = run.sweep.u.shape[0]
-    k = np.arange(T + 1)
-    ax_x.plot(k, run.sweep.x.numpy(), color=COLORS["optimum"], marker="o", label="OC (Pontryagin)")
-    ax_x.plot(k, run.x.numpy(), color=COLORS["nnc"], ls="--", marker="x", label="NNC")
-    ax_u.plot(k[:-1], run.sweep.u.numpy(), color=COLORS["optimum"], marker="o", label="OC (Pontryagin)")
-    ax_u.plot(k[:-1], run.u.numpy(), color=COLORS["nnc"], ls="--", marker="x", label="NNC")
-    ax_x.set(xlabel="time step $k$", ylabel="population $x_k$", title="(a)")
-    ax_u.set(xlabel="time step $k$", ylabel="harvest fraction $u_k$", title="(b)")
-    ax_u.legend()
-    fig.tight_layout()
-    return fig
-
-
-def plot_x0_sweep(sweeps: dict[float, SweepResult]) -> plt.Figure:
-    """Optimal population and control for each initial population x0."""
-    fig, (ax_x, ax_u) = plt.subplots(1, 2)
-    colors = plt.cm.viridis(np.linspace(0, 0.9, len(sweeps)))
-    for color, (x0, sweep) in zip(colors, sweeps.items()):
-        T = sweep.u.shape[0]
-        ax_x.plot(np.arange(T + 1), sweep.x.numpy(), color=color, marker=".", label=f"$x_0 = {x0:g}$")
-        ax_u.plot(np.arange(T), sweep.u.numpy(), color=color, marker=".")
-    ax_x.set(xlabel="time step $k$", ylabel="population $x_k$", title="(a) optimal population")
-    ax_u.set(xlabel="time step $k$", ylabel="harvest fraction $u_k$", title="(b) optimal control")
-    ax_x.legend(fontsize=8, ncol=2)
-    fig.tight_layout()
-    return fig

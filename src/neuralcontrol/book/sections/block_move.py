@@ -19,7 +19,7 @@ from ..style import COLORS
 from ...training import TrainResult, solution_loss, train
 
 __all__ = ["Setup", "BlockMoveRun", "experiment", "training_loss", "train_nodec", "constant_start", "sweep",
-           "mu_sweep", "plot_solution", "plot_sweep", "plot_mu_sweep"]
+           "mu_sweep", "plot_sweep", "plot_mu_sweep"]
 
 ACTIVATIONS = {"ELU": nn.ELU, "ReLU": nn.ReLU}
 BOUNDS = ("clamp", "sigmoid")
@@ -186,21 +186,6 @@ def mu_sweep(setup: Setup, seed: int = 0) -> pd.DataFrame:
         rows.append({"mu": mu, "J4": float(terminal_error(s, setup.target)[0]), "W": float(mechanical_work(s)[0]),
                      "max |u - 1|": float((s.u[:, 0, 0] - 1).abs().max()), "best epoch": result.best_epoch})
     return pd.DataFrame(rows)
-
-
-def plot_solution(setup: Setup, solution: Solution) -> plt.Figure:
-    """Fig. 9 (a): x(t) and u(t) of the NODEC against the optimum u* = 1, x*(t) = t."""
-    t = solution.t.numpy()
-    fig, (ax_x, ax_u) = plt.subplots(1, 2)
-    ax_x.plot(t, t, color=COLORS["optimum"], lw=3, alpha=0.5, label="OC")
-    ax_x.plot(t, solution.x[:, 0, 0].detach().numpy(), color=COLORS["nnc"], ls="--", label="NODEC")
-    ax_u.plot(t, np.ones_like(t), color=COLORS["optimum"], lw=3, alpha=0.5, label="OC")
-    ax_u.plot(t, solution.u[:, 0, 0].detach().numpy(), color=COLORS["nnc"], ls="--", label="NODEC")
-    ax_x.set(xlabel="$t$", ylabel="$x(t)$", title="(a) position")
-    ax_u.set(xlabel="$t$", ylabel="$u(t)$", title="(a) control")
-    ax_u.legend()
-    fig.tight_layout()
-    return fig
 
 
 def plot_sweep(table: pd.DataFrame, setup: Setup, bound: float) -> plt.Figure:

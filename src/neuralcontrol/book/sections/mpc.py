@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
@@ -20,10 +19,9 @@ from ...controllers import NODEC
 from ...dynamics import CubicVelocity, Solution, solve
 from ...dynamics.cubic import control_effort
 from ...training import TrainResult, late_gain, solution_loss, train
-from ..style import COLORS
 
 __all__ = ["Setup", "NODECRun", "experiment", "train_nodec", "stage_cost", "J10", "Baseline", "mpc_table", "mpc_J10",
-           "plot_figure13", "TARGETS"]
+           "TARGETS"]
 
 TARGETS = ("terminal", "trajectory")
 
@@ -184,30 +182,3 @@ def mpc_table(setup: Setup, baseline: Baseline, solver: str) -> tuple[pd.DataFra
                      "x1(T)": float(run.x[-1, 0]), "x2(T)": float(run.x[-1, 1]),
                      "median solve (ms)": 1e3 * float(np.median(run.solve_seconds))})
     return pd.DataFrame(rows), runs
-
-
-def plot_figure13(t: np.ndarray, nodec: Solution, mpcs: dict[str, MPCResult]) -> plt.Figure:
-    """Fig. 13: (a) states and (b) controls of the optimum (OC), the NODEC and each MPC."""
-    u_star, x_star = cubic_velocity_optimum(torch.as_tensor(t, dtype=torch.float64))
-    fig, (ax_x, ax_u) = plt.subplots(1, 2)
-    ax_x.plot(t, x_star[:, 0], color="black", lw=2.5, alpha=0.6, label="OC")
-    ax_x.plot(t, x_star[:, 1], color="black", lw=2.5, alpha=0.6)
-    ax_u.plot(t, u_star, color="black", lw=2.5, alpha=0.6, label="OC")
-    x = nodec.x[:, 0].detach().numpy()
-    ax_x.plot(nodec.t.numpy(), x[:, 0], color=COLORS["nnc"], ls="--", label="NODEC")
-    ax_x.plot(nodec.t.numpy(), x[:, 1], color=COLORS["nnc"], ls="--")
-    ax_u.plot(nodec.t.numpy(), nodec.u[:, 0, 0].detach().numpy(), color=COLORS["nnc"], ls="--", label="NODEC")
-    # the two MPCs nearly coincide: different colours, line styles and markers (on alternate samples) tell them apart
-    styles = [(COLORS["baseline"], ":", "o", 0), ("#ff7f0e", "-.", "x", 2)]
-    for (name, run), (color, ls, marker, offset) in zip(mpcs.items(), styles):
-        marks = dict(marker=marker, markevery=(offset, 4), ms=4, mfc="none")
-        ax_x.plot(run.t, run.x[:, 0], color=color, ls=ls, label=name, **marks)
-        ax_x.plot(run.t, run.x[:, 1], color=color, ls=ls, **marks)
-        ax_u.step(run.t[:-1], run.u[:, 0], where="post", color=color, ls=ls, label=name)
-        ax_u.plot(run.t[:-1], run.u[:, 0], color=color, ls="none", **marks)
-    ax_x.set(xlabel="$t$", ylabel="$x_1(t)$, $x_2(t)$", title="(a) states")
-    ax_u.set(xlabel="$t$", ylabel="$u(t)$", title="(b) control")
-    ax_x.legend(fontsize=7)
-    ax_u.legend(fontsize=7)
-    fig.tight_layout()
-    return fig
