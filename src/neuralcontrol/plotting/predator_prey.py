@@ -16,7 +16,7 @@ PREY, PREDATORS, RICH = 0, 1, 2  # the columns of the ABM's counts
 
 def abm_snapshot(abm, state, replica: int = 0, window: int = 51) -> plt.Figure:
     """Nutrient-rich (green) and poor (brown) cells with prey and predators of one replica of an
-    :class:`~neuralcontrol.ABMState`, in a ``window x window`` corner of the grid and on the whole grid."""
+    :class:`~neuralcontrol.dynamics.ABMState`, in a ``window x window`` corner of the grid and on the whole grid."""
     L = abm.L
     rich = (state.rich_from.view(state.replicas, L, L)[replica] <= state.t).numpy()
     fig, axes = plt.subplots(1, 2, figsize=(8.0, 4.0))
