@@ -184,7 +184,7 @@ def binomial_band(n_calibration: int, alpha: float, n_test: int, repeats: int, z
     ``repeats`` independent calibration sets of ``n_calibration`` exchangeable samples.
 
     Given its calibration set an interval covers a new point with probability ``C ~ Beta(k, n + 1 - k)``
-    (``k`` the :func:`conformal_rank`, ``n = n_calibration``), mean ``m = k / (n + 1)``, and the covered test
+    (``k`` the :func:`neuralcontrol.conformal.conformal_rank`, ``n = n_calibration``), mean ``m = k / (n + 1)``, and the covered test
     points are ``Binomial(n_test, C)``: one set's share has variance
     ``Var C + (m (1 - m) - Var C) / n_test`` (a beta-binomial share), the average over the sets that over
     ``repeats``. Returns ``(m, m - z sd, m + z sd)``."""

@@ -173,7 +173,7 @@ class CDIGridResult:
 
     def table(self) -> pd.DataFrame:
         """The grid as a table, best point first: ``S_e``, ``S_r``, ``cap`` and each point's cost (``"exact cost"``
-        for :func:`cdi_exact_grid`, else ``"cost"`` with its ``"standard error"``)."""
+        for :func:`neuralcontrol.cdi_exact_grid`, else ``"cost"`` with its ``"standard error"``)."""
         table = pd.DataFrame(self.parameters, columns=["S_e", "S_r", "cap"])
         if self.trajectories:
             table["cost"], table["standard error"] = self.costs, self.standard_errors

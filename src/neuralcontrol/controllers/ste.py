@@ -34,7 +34,7 @@ class FloorPositivePart(nn.Module):
 
 
 class RoundSTE(nn.Module):
-    """Module form of :func:`round_ste`."""
+    """Module form of :func:`neuralcontrol.round_ste`."""
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         return round_ste(z)

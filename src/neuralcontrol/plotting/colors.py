@@ -3,8 +3,8 @@ alike."""
 
 __all__ = ["COLORS"]
 
-#: The colour of each role in every figure: the optimum, the learned controller (NNC or NODEC), a baseline method,
-#: a reference (a target, a bound, a sample of paths).
+#: Each role's colour in every figure (the optimum, the learned controller (NNC or NODEC), a baseline method, and
+#: a reference such as a target, a bound or a sample of paths).
 COLORS = {
     "optimum": "#000000",
     "nnc": "#d62728",

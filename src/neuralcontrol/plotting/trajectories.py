@@ -52,7 +52,8 @@ def states_and_controls(traces: Sequence[Trace], *, time_label: str = "$t$", sta
                         control_label: str = "$u(t)$", titles: tuple[str, str] = ("(a)", "(b)"),
                         legend: Optional[str] = "control", legend_kw: Optional[dict] = None) -> plt.Figure:
     """(a) the states and (b) the controls of each :class:`Trace`, in the order given, with the legend in the
-    ``"state"`` panel, the ``"control"`` panel, ``"both"`` or neither (``None``)."""
+    ``"state"`` panel, the ``"control"`` panel, ``"both"`` or neither (``None``). The axis labels are TeX, by
+    default t, x(t) and u(t)."""
     if legend not in ("state", "control", "both", None):
         raise ValueError(f"legend must be 'state', 'control', 'both' or None, got {legend!r}")
     fig, (ax_x, ax_u) = plt.subplots(1, 2)
