@@ -28,6 +28,7 @@ def test_beverton_holt_ensemble_gives_each_seed_its_own_run():
     together = bh.best_losses(setup, setup.ensemble_seeds)
     alone = [bh.train_nnc(setup, seed=seed).best_loss for seed in setup.ensemble_seeds]
     assert together == pytest.approx(alone, rel=1e-9)
+    assert bh.best_losses(setup, iter(setup.ensemble_seeds)) == together  # any iterable of seeds
     table = bh.initialisation_study(replace(setup, default_config=replace(setup.config, bias_init=None)))
     J_star = bh.optimal_harvest(setup).J
     assert table.loc["ours", 0] == pytest.approx((J_star + alone[0]) / J_star, rel=1e-9)

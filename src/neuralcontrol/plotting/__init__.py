@@ -13,7 +13,3 @@ from .predator_prey import abm_counts, abm_snapshot, removal_loss_surface, remov
 from .trajectories import Trace, states_and_controls
 
 __all__ = ["save_figure"]
-
-#: The figures, by module: what ``neuralcontrol.plotting`` holds besides ``save_figure``.
-FIGURES = ["Trace", "states_and_controls", "conformal_bands", "learning_curve_and_path", "sourcing_orders", "controls_and_order", "phases_and_map",
-           "glv_courses", "glv_parameters", "abm_counts", "abm_snapshot", "removal_loss_surface", "removal_training"]

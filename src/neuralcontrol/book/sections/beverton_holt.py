@@ -125,8 +125,8 @@ def experiment(seed: int = 0, setup: Setup = Setup()) -> BevertonHoltRun:
 def best_losses(setup: Setup, seeds) -> list[float]:
     """The best training loss ``-J1`` of :func:`train_nnc` for each seed, every seed trained at once
     (:func:`neuralcontrol.train_members`)."""
-    config = setup.config
-    x0 = setup.initial_state().expand(len(tuple(seeds)), 1)
+    config, seeds = setup.config, tuple(seeds)
+    x0 = setup.initial_state().expand(len(seeds), 1)
 
     def loss_fn(model, epoch: int) -> torch.Tensor:  # one loss per member
         x, u = rollout(setup.system, x0, setup.T, u=model.schedule(setup.T))
