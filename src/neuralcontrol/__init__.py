@@ -23,7 +23,8 @@ _FROM_THEIR_LAYER = {"AGMResult", "DirectResult", "SweepResult", "DPResult", "Po
                      "CDIGridResult", "MPCResult", "RemovalGridResult", "ABMGradientCheck", "RemovalEvaluation", "ControlledRun",
                      "PhaseEvaluation", "TrainResult", "ClosedLoop", "rk4_step", "holding_and_shortage", "J10_OPTIMUM",
                      "CUBIC_VELOCITY_PROBLEM", "RECORD_KEYS", "provenance", "code_hash", "verification_seeds",
-                     "records_origin", "ABMState", "GLVData", "RoundSTE", "DamagedRecords", "conformal_rank"}
+                     "records_origin", "ABMState", "GLVData", "RoundSTE", "DamagedRecords", "conformal_rank",
+                     "LIBRARY", "FailedSeeds", "UnverifiableInput", "load_failures", "user_modules"}
 
 __all__ = ["__version__", *(name for layer in (dynamics, costs, controllers, baselines, training, conformal, plotting,
                                                 studies) for name in layer.__all__ if name not in _FROM_THEIR_LAYER)]

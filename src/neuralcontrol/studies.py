@@ -38,9 +38,9 @@ import pandas as pd
 
 from ._checks import check_positive_int
 
-__all__ = ["Study", "Reproduction", "RECORD_KEYS", "run_study", "load_records", "study_table", "code_hash", "stale_studies",
-           "provenance", "DamagedRecords", "verify_studies", "verification_seeds",
-           "records_origin"]
+__all__ = ["Study", "Reproduction", "RECORD_KEYS", "LIBRARY", "run_study", "load_records", "load_failures",
+           "study_table", "code_hash", "user_modules", "stale_studies", "provenance", "DamagedRecords", "FailedSeeds",
+           "UnverifiableInput", "verify_studies", "verification_seeds", "records_origin"]
 
 PACKAGE = Path(__file__).resolve().parent
 #: The fields of every record and their types (``values``: value name -> a finite float or a list of them).
@@ -95,25 +95,28 @@ class Reproduction:
 class Study:
     """One trained result studied over seeds.
 
+    A reader's own study needs only ``name``, ``run`` and ``seeds``; the other fields describe the book's
+    studies on its pages.
+
     Args:
-        name: the file stem of its records (``results/studies/<name>.jsonl``).
+        name: the file stem of its records (``<folder>/<name>.jsonl``).
         run: ``run(seed)`` trains with that seed, everything else fixed, and returns ``{value: number}``
             (numbers or lists of numbers), or an object whose ``values()`` method returns that (a section's
             experiment result). A module-level function, or its import path ``"package.module:function"``
             (imported when first used, so a registry can name experiments without importing them). Dask
-            workers import it by name.
+            workers import it by name (:func:`run_study` sends the module to a cluster's workers that lack it).
         seeds: how many seeds the study stores by default.
-        depends: the package's modules the result depends on (``"training"``, ``"sections.mpc"``, a
-            subpackage for all its files); their code, and that of ``run`` with the functions and constants it
-            uses from its own module, is hashed into every record (:attr:`code_hash`).
-        headline: the value that the book plots and counts.
-        within: ``within(values) -> bool``: does this seed meet the paper's claim (its tolerance)?
-        claim: the paper's claim in words, as the book's table states it.
+        depends: the library's modules the result depends on (``"training"``, ``"book.sections.mpc"``, a
+            subpackage for all its files); ``None`` (the default): all of :data:`LIBRARY`. Their code, and what
+            ``run`` reaches outside the library (:func:`code_hash`), is hashed into every record.
+        headline: the value that :func:`study_table` summarises (the book plots and counts it).
+        within: ``within(values) -> bool``: does this seed meet the claim (the paper's, with its tolerance)?
+        claim: the claim in words, as the book's table states it.
+        section: the book's notebook that shows the study.
         paper: the paper's value of ``headline``, where it gives one.
         check: the values a re-run must reproduce (the section's page for seed 0, :func:`verify_studies` for
             others), each with its reproduction tolerance (an object whose ``allows(stored, new)`` says whether
             ``new`` reproduces ``stored``, such as a :class:`Reproduction`).
-        section: the notebook that shows the study.
         scorecard: the recorded results (``PAPER_VALUES`` keys) whose robustness the study measures.
         band: the paper's tolerance around ``paper`` as ``(low, high)``, for the plot.
         log: plot ``headline`` on a log scale.
@@ -122,11 +125,11 @@ class Study:
     name: str
     run: Callable[[int], object] | str
     seeds: int
-    depends: tuple[str, ...]
-    headline: str
-    within: Callable[[Mapping[str, object]], bool]
-    claim: str
-    section: str
+    depends: Optional[tuple[str, ...]] = None
+    headline: Optional[str] = None
+    within: Optional[Callable[[Mapping[str, object]], bool]] = None
+    claim: str = ""
+    section: str = ""
     paper: Optional[float] = None
     check: Mapping[str, object] = field(default_factory=dict)
     scorecard: tuple[str, ...] = ()
@@ -159,7 +162,7 @@ class Study:
     @property
     def code_hash(self) -> str:
         """The hash of the code this study's records come from (:func:`code_hash`)."""
-        return code_hash(self.depends, (self.function,))
+        return code_hash(LIBRARY if self.depends is None else self.depends, (self.function,))
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name.isidentifier():
@@ -168,9 +171,15 @@ class Study:
         if not callable(self.run) and not (isinstance(self.run, str) and self.run.count(":") == 1
                                            and all(self.run.partition(":")[::2])):
             raise ValueError(f"run must be a function or 'package.module:function', got {self.run!r}")
-        for module in self.depends:
+        if self.depends is not None and (isinstance(self.depends, str) or not isinstance(self.depends, tuple)):
+            raise ValueError(f"depends must be a tuple of module names or None, got {self.depends!r}")
+        for module in self.depends or ():
             if not _module_files(module):
                 raise ValueError(f"depends: no module {module!r} in {PACKAGE}")
+        if self.headline is not None and not isinstance(self.headline, str):
+            raise ValueError(f"headline must be a value's name or None, got {self.headline!r}")
+        if self.within is not None and not callable(self.within):
+            raise ValueError(f"within must be a function of a seed's values or None, got {self.within!r}")
 
 
 class DamagedRecords(ValueError):
@@ -192,6 +201,13 @@ def _module_files(module: str) -> list[Path]:
     return [path.with_suffix(".py")] if path.with_suffix(".py").is_file() else []
 
 
+#: The library's modules, the book layer left out: what a study of a reader's own depends on (``depends=None``).
+#: The engine, the book and the figures compute no value of a study, and the package's top only re-exports.
+LIBRARY = tuple(sorted(p.stem for p in PACKAGE.iterdir() if p.stem not in ("book", "plotting", "studies", "__init__",
+                                                                           "__main__")
+                       and (p.suffix == ".py" or (p / "__init__.py").is_file())))
+
+
 def _code_only(source: str) -> str:
     """The module's syntax tree without docstrings: what the code does, not how it is commented."""
     tree = ast.parse(source)
@@ -203,40 +219,235 @@ def _code_only(source: str) -> str:
     return ast.dump(tree)
 
 
-def _function_closure(function: Callable) -> dict[str, str]:
-    """The code of ``function`` and of what it uses from its own module: the functions it calls there (their
-    code, recursively, lambdas and nested functions included) and the constants it reads (their repr)."""
-    import inspect
-    import textwrap
+def _installed_paths() -> tuple[Path, ...]:
+    """Where the standard library and installed packages live: code there is named by its version, not hashed."""
+    import site
+    import sysconfig
 
-    module = sys.modules[function.__module__]
-    found, stack = {}, [function]
-    while stack:
-        f = stack.pop()
+    paths = {sysconfig.get_paths()[key] for key in ("stdlib", "platstdlib", "purelib", "platlib")}
+    paths.update(getattr(site, "getsitepackages", lambda: [])())
+    paths.add(site.getusersitepackages())
+    return tuple(Path(p).resolve() for p in paths if p)
+
+
+class UnverifiableInput(ValueError):
+    """A run reaches an object whose state :func:`code_hash` cannot see, so its records could not be told apart
+    from those of another state."""
+
+
+class _Reach:
+    """What a run function reaches, as text to hash: the code of the functions and classes (their methods
+    included) of its own module and of the user's modules it uses, whole user modules it imports, and the value
+    of every object they read (numbers, strings, containers, arrays and tensors by their bytes, dataclasses and
+    instances of the user's classes by their fields). The library (:data:`PACKAGE`), the standard library and
+    installed packages are not followed: ``depends`` and the records' versions name them. An object of another
+    kind whose state cannot be seen raises :class:`UnverifiableInput`."""
+
+    def __init__(self, function: Callable):
+        self.own = function.__module__
+        self.found: dict[str, str] = {}
+        self.seen: set[int] = set()
+        self.installed = _installed_paths()
+        self.modules: set[str] = set()  # the user modules reached, other than __main__
+
+    def followed(self, module_name: Optional[str]) -> bool:
+        if module_name is None:
+            return False
+        if module_name == self.own:
+            return True
+        module = sys.modules.get(module_name)
+        file = getattr(module, "__file__", None)
+        if not file:
+            return False
+        path = Path(file).resolve()
+        return not (path.is_relative_to(PACKAGE) or any(path.is_relative_to(p) for p in self.installed))
+
+    def source(self, obj) -> str:
+        import inspect
+        import linecache
+        import textwrap
+
+        try:
+            linecache.checkcache(inspect.getsourcefile(obj))  # a file edited since it was read: its new text
+            return _code_only(textwrap.dedent(inspect.getsource(obj)))
+        except (OSError, TypeError, SyntaxError):  # defined where no source is kept (a REPL): its byte code
+            code = getattr(obj, "__code__", None)
+            return repr((code.co_code, code.co_consts, code.co_names)) if code is not None else ""
+
+    def function(self, f: Callable) -> None:
+        import inspect
+
+        f = inspect.unwrap(f)
+        if id(f) in self.seen or not self.followed(f.__module__):
+            return
+        if f.__code__.co_filename.startswith("<") and f.__module__ != "__main__":
+            return  # generated from its class's source (a dataclass's __init__), which is hashed
+        self.seen.add(id(f))
         key = f"{f.__module__}.{f.__qualname__}"
-        if key in found:
-            continue
-        found[key] = _code_only(textwrap.dedent(inspect.getsource(f)))
+        self.found[key] = self.source(f)
+        if f.__module__ != "__main__":
+            self.modules.add(f.__module__)
         codes, names = [f.__code__], set()
         while codes:
             code = codes.pop()
             names.update(code.co_names)
             codes.extend(c for c in code.co_consts if inspect.iscode(c))
         for name in sorted(names):
-            value = module.__dict__.get(name)
-            if inspect.isfunction(value) and value.__module__ == module.__name__:
-                stack.append(getattr(value, "__wrapped__", value))
-            elif hasattr(value, "cache_info") and hasattr(value, "__wrapped__"):  # an lru_cache'd helper
-                stack.append(value.__wrapped__)
-            elif isinstance(value, (int, float, str, tuple, frozenset)) or (
-                    hasattr(value, "__dataclass_fields__") and not isinstance(value, type)):
-                found[f"{module.__name__}.{name}"] = repr(value)
-    return found
+            if name in f.__globals__:
+                self.reach(f"{f.__module__}.{name}", f.__globals__[name])
+        for name, cell in zip(f.__code__.co_freevars, f.__closure__ or ()):
+            with contextlib.suppress(ValueError):  # an empty cell
+                self.reach(f"{key}.<closure {name}>", cell.cell_contents)
+        if f.__defaults__:
+            self.reach(f"{key}.<defaults>", f.__defaults__)
+        if f.__kwdefaults__:
+            self.reach(f"{key}.<kwdefaults>", f.__kwdefaults__)
 
+    def cls(self, c: type) -> None:
+        if id(c) in self.seen or not self.followed(c.__module__):
+            return
+        self.seen.add(id(c))
+        if c.__module__ != "__main__":
+            self.modules.add(c.__module__)
+        key = f"{c.__module__}.{c.__qualname__}"
+        self.found[key] = self.source(c)
+        for name, value in sorted(vars(c).items()):
+            if name.startswith("__") and name.endswith("__") and name not in ("__init__", "__call__",
+                                                                                "__post_init__"):
+                continue
+            for part in (value.fget, value.fset, value.fdel) if isinstance(value, property) else (value,):
+                if part is not None:
+                    self.reach(f"{key}.{name}", getattr(part, "__func__", part))
+        for base in c.__mro__[1:]:
+            self.cls(base)
+
+    def module(self, m) -> None:
+        if id(m) in self.seen or not self.followed(m.__name__):
+            return
+        self.seen.add(id(m))
+        if m.__name__ != "__main__":
+            self.modules.add(m.__name__)
+        with contextlib.suppress(OSError, TypeError):
+            self.found[f"module {m.__name__}"] = _code_only(Path(m.__file__).read_text())
+        for name, value in sorted(vars(m).items()):
+            if not name.startswith("__"):
+                self.reach(f"{m.__name__}.{name}", value)
+
+    def reach(self, key: str, value) -> None:
+        """Follow ``value``'s code, or record its state under ``key``."""
+        import functools
+        import inspect
+        import types
+
+        if isinstance(value, types.ModuleType):
+            self.module(value)
+        elif isinstance(value, type):
+            self.cls(value)
+        elif inspect.isfunction(value) or (hasattr(value, "__wrapped__") and callable(value)
+                                           and not isinstance(value, functools.partial)):
+            if inspect.isfunction(inspect.unwrap(value)):
+                self.function(value)
+        elif isinstance(value, types.MethodType):
+            self.reach(key, value.__func__)
+            self.reach(f"{key}.__self__", value.__self__)
+        elif isinstance(value, (types.BuiltinFunctionType, types.BuiltinMethodType)):
+            return  # code of the interpreter or an installed package
+        else:
+            text = self.state(key, value)
+            if text is not None:
+                self.found[key] = text
+
+    def state(self, key: str, value, depth: int = 0) -> Optional[str]:
+        """A text that changes with ``value``'s state, or None for code the library does not follow."""
+        import dataclasses
+        import enum
+        import functools
+        import inspect
+        import types
+
+        import torch
+
+        if depth > 20:
+            raise UnverifiableInput(f"the run reaches {key}, nested more than 20 levels deep")
+        kind = type(value)
+        if value is None or isinstance(value, (bool, int, float, complex, str, bytes, enum.Enum)):
+            return repr(value)
+        if isinstance(value, (types.ModuleType, type)) or inspect.isfunction(value) \
+                or isinstance(value, (types.BuiltinFunctionType, types.MethodType)):
+            self.reach(key, value)
+            return f"<{getattr(value, '__module__', '')}.{getattr(value, '__qualname__', getattr(value, '__name__', ''))}>"
+        if isinstance(value, functools.partial):
+            self.reach(f"{key}.func", value.func)
+            return f"partial({self.state(key, value.args, depth + 1)}, {self.state(key, value.keywords, depth + 1)})"
+        if isinstance(value, np.ndarray) or isinstance(value, np.generic):
+            array = np.asarray(value)
+            if array.dtype == object:
+                return f"object array {array.shape} " + self.state(key, array.ravel().tolist(), depth + 1)
+            return f"array {array.dtype.str} {array.shape} {hashlib.sha256(np.ascontiguousarray(array).tobytes()).hexdigest()}"
+        if isinstance(value, torch.Tensor):
+            data = value.detach().cpu().contiguous().reshape(-1).view(torch.uint8).numpy().tobytes()
+            return f"tensor {value.dtype} {tuple(value.shape)} {hashlib.sha256(data).hexdigest()}"
+        if isinstance(value, (torch.dtype, torch.device, np.dtype, Path)):
+            return repr(value)
+        if isinstance(value, (list, tuple)):
+            return f"{kind.__name__}[" + ", ".join(self.state(f"{key}[{i}]", v, depth + 1) or "-"
+                                                  for i, v in enumerate(value)) + "]"
+        if isinstance(value, (set, frozenset)):
+            return f"{kind.__name__}{{" + ", ".join(sorted(self.state(key, v, depth + 1) or "-" for v in value)) + "}"
+        if isinstance(value, Mapping):
+            items = sorted((self.state(key, k, depth + 1) or "-", self.state(f"{key}[{k!r}]", v, depth + 1) or "-")
+                           for k, v in value.items())
+            return f"{kind.__name__}{{" + ", ".join(f"{k}: {v}" for k, v in items) + "}"
+        if kind.__module__.split(".")[0] == "pandas":
+            return f"pandas {kind.__name__} {pd.util.hash_pandas_object(value, index=True).sum()} {list(getattr(value, 'columns', []))}"
+        if isinstance(value, torch.nn.Module):
+            self.cls(kind)
+            return f"{kind.__qualname__} {value!r} " + self.state(key, dict(value.state_dict()), depth + 1)
+        if dataclasses.is_dataclass(value):
+            self.cls(kind)
+            fields = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+            return f"{kind.__module__}.{kind.__qualname__}" + self.state(key, fields, depth + 1)
+        fields = _fields(value)
+        if fields is not None:  # an instance with visible state: its class (where followed) and its fields
+            self.cls(kind)
+            return f"{kind.__module__}.{kind.__qualname__}" + self.state(key, fields, depth + 1)
+        text = repr(value)
+        if " at 0x" not in text:  # a repr that shows no memory address shows the state, as re.compile(...)
+            return f"{kind.__qualname__} {text}"
+        raise UnverifiableInput(
+            f"the run reaches {key} = {text[:80]} (a {kind.__module__}.{kind.__qualname__}), whose state the code "
+            f"hash cannot see; make it plain data, an array or a dataclass, or create it inside the run function")
+
+
+def _fields(value) -> Optional[dict]:
+    """An object's attributes (``__dict__`` and ``__slots__``), or None where it keeps them out of sight."""
+    fields = dict(vars(value)) if hasattr(value, "__dict__") else None
+    slots = [name for klass in type(value).__mro__ for name in getattr(klass, "__slots__", ())]
+    if slots:
+        fields = fields or {}
+        fields.update({name: getattr(value, name) for name in slots if hasattr(value, name)})
+    return fields
+
+
+def _function_closure(function: Callable) -> dict[str, str]:
+    """What ``function`` reaches outside the library, as text (see :class:`_Reach`)."""
+    reach = _Reach(function)
+    reach.function(function)
+    return reach.found
+
+
+def user_modules(function: Callable) -> list[str]:
+    """The user's modules ``function`` reaches (its own included, ``__main__`` not): what a cluster's workers must
+    be able to import to run it."""
+    reach = _Reach(function)
+    reach.function(function)
+    return sorted(reach.modules)
 
 def code_hash(depends: tuple[str, ...], functions: tuple[Callable, ...] = ()) -> str:
-    """A hash of the code of the modules ``depends`` and of ``functions`` with what they use from their own module
-    (docstrings and comments left out), 16 hex digits."""
+    """A hash of the code of the library's modules ``depends`` and of what ``functions`` reach outside the
+    library, 16 hex digits: the code of the functions and classes of their own module and of the user's modules
+    they use, and the state of every constant they read (arrays and tensors by their bytes). Docstrings and
+    comments are left out. An object whose state cannot be seen raises :class:`UnverifiableInput`."""
     digest = hashlib.sha256()
     for module in sorted(set(depends)):
         for path in _module_files(module):
@@ -272,8 +483,8 @@ def _commit() -> str:
     return head.stdout.strip() + ("+modified" if dirty.stdout.strip() else "")
 
 
-def provenance() -> dict:
-    """Where and with what a record is computed: commit, package versions, CPU model, device."""
+def provenance(device: str = "cpu") -> dict:
+    """Where and with what a record is computed: commit, package versions, CPU model, ``device``."""
     import torch
 
     from . import __version__
@@ -285,7 +496,23 @@ def provenance() -> dict:
             versions[name] = __import__(name).__version__
         except ImportError:
             pass
-    return {"commit": _commit(), "versions": versions, "cpu": cpu_model(), "device": "cpu"}
+    return {"commit": _commit(), "versions": versions, "cpu": cpu_model(), "device": device}
+
+
+@contextlib.contextmanager
+def _watched_devices(used: list[str]):
+    """Append to ``used`` the accelerators that the block allocated memory on (``"cuda:0 (NVIDIA H100 ...)"``);
+    nothing when it ran on the CPU alone."""
+    import torch
+
+    cuda = list(range(torch.cuda.device_count())) if torch.cuda.is_available() else []
+    for index in cuda:
+        torch.cuda.reset_peak_memory_stats(index)
+    mps = getattr(torch.backends, "mps", None) is not None and torch.backends.mps.is_available()
+    yield
+    used.extend(f"cuda:{i} ({torch.cuda.get_device_name(i)})" for i in cuda if torch.cuda.max_memory_allocated(i))
+    if mps and torch.mps.driver_allocated_memory():
+        used.append("mps")
 
 
 # --- the task ---------------------------------------------------------------------------------------------------
@@ -312,19 +539,33 @@ def _clean(values: Mapping[str, object]) -> dict:
 
 
 def compute_record(study: Study, seed: int) -> dict:
-    """Run one seed of ``study`` on one thread and return its record: the task each Dask worker runs."""
+    """Run one seed of ``study`` on one thread and return its record, the task each Dask worker runs: its values,
+    or where the run raised, a failure record (``failed``: the exception's type, message and traceback)."""
     import torch
 
     torch.set_num_threads(1)
-    start = time.perf_counter()
-    values = study.values(seed)
-    wall = time.perf_counter() - start
-    bad = [key for key, value in values.items() if not _finite(value)]
-    if bad:
-        raise ValueError(f"study {study.name!r}, seed {seed}: non-finite values {bad}")
-    return {"study": study.name, "seed": int(seed), "values": values, "wall_s": round(wall, 3),
-            "code_hash": study.code_hash, **provenance(),
+    start, used = time.perf_counter(), []
+    try:
+        with _watched_devices(used):
+            values = study.values(seed)
+        bad = [key for key, value in values.items() if not _finite(value)]
+        if bad:
+            raise ValueError(f"study {study.name!r}, seed {seed}: non-finite values {bad}")
+    except Exception as error:  # one seed's failure is recorded; the others carry on
+        return _failure(study, seed, error, time.perf_counter() - start)
+    return {"study": study.name, "seed": int(seed), "values": values,
+            "wall_s": round(time.perf_counter() - start, 3), "code_hash": study.code_hash,
+            **provenance(" + ".join(used) or "cpu"),
             "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
+def _failure(study: Study, seed: int, error: BaseException, wall: float) -> dict:
+    import traceback
+
+    trace = "".join(traceback.format_exception(error))
+    return {"study": study.name, "seed": int(seed), "wall_s": round(wall, 3), "code_hash": study.code_hash,
+            "failed": {"error": type(error).__name__, "message": str(error)[:2000], "traceback": trace[-8000:]},
+            **provenance(), "finished": datetime.now(timezone.utc).isoformat(timespec="seconds")}
 
 
 # --- the records ------------------------------------------------------------------------------------------------
@@ -432,22 +673,63 @@ def _append(path: Path, record: dict) -> None:
         os.fsync(out.fileno())
 
 
+class FailedSeeds(RuntimeError):
+    """Seeds of a study whose run raised. The other seeds' records are stored; ``failures`` maps each failed seed
+    to its exception in words, and ``path`` holds their failure records (with the tracebacks)."""
+
+    def __init__(self, study: str, failures: Mapping[int, str], path: Path):
+        self.study, self.failures, self.path = study, dict(sorted(failures.items())), path
+        detail = "; ".join(f"seed {seed}: {why}" for seed, why in list(self.failures.items())[:5])
+        super().__init__(f"study {study!r}: {len(self.failures)} seed(s) failed ({detail}); their tracebacks are in "
+                         f"{path}, the other seeds are stored. Fix the cause and run the failed seeds again with "
+                         f"retry_failed=True (python -m neuralcontrol study ... --retry-failed)")
+
+
+def load_failures(study: str, folder: str | os.PathLike) -> dict[int, dict]:
+    """The failure records of ``study`` (:func:`compute_record`), by seed (the latest of each); lines that do not
+    parse are left out (they only explain a failure, they hold no result)."""
+    path = Path(folder) / f"{study}.failed.jsonl"
+    failures = {}
+    for line in path.read_text().splitlines() if path.exists() else []:
+        with contextlib.suppress(json.JSONDecodeError, TypeError, KeyError):
+            record = json.loads(line)
+            failures[int(record["seed"])] = record
+    return failures
+
+
+def _in_words(failure: dict) -> str:
+    return f"{failure['failed']['error']}: {failure['failed']['message']}"
+
+
 # --- running ----------------------------------------------------------------------------------------------------
 
 def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] = None,
               scheduler: Optional[str] = None, workers: Optional[int] = None, progress: bool = True,
-              client=None) -> pd.DataFrame:
+              client=None, retry_failed: bool = False, connect_timeout: float = 30.0) -> pd.DataFrame:
     """Compute the missing seeds ``0 .. seeds-1`` of ``study`` on Dask and append their records; return all.
+
+    Resuming never mixes code: when seeds are to run and stored records come from other code than the current
+    (their :func:`code_hash`), it refuses (check them with :func:`verify_studies`, or start a new folder). A seed
+    whose run raises is recorded in ``<study>.failed.jsonl`` while the other seeds carry on; at the end
+    :class:`FailedSeeds` reports every failed seed, and later runs skip them unless ``retry_failed``.
 
     Args:
         study: what to run.
         folder: where ``<study>.jsonl`` lives (created when missing).
         seeds: how many seeds the study should have (default ``study.seeds``).
         scheduler: a ``dask.distributed`` scheduler's address (``tcp://host:8786``); default: a
-            ``LocalCluster`` started here with ``workers`` single-threaded worker processes.
+            ``LocalCluster`` started here with ``workers`` single-threaded worker processes. The user's modules
+            the study reaches are sent to a cluster whose scheduler or workers cannot import them; neuralcontrol
+            itself must be installed there, at this version.
         workers: local worker processes (default: one per core); only without ``scheduler``.
         progress: a tqdm bar over the completed seeds.
         client: an existing ``distributed.Client`` to use instead (e.g. on a dask-jobqueue cluster).
+        retry_failed: run the seeds that failed before again.
+        connect_timeout: seconds to wait for ``scheduler`` to answer.
+
+    Raises:
+        FailedSeeds: after all other seeds are stored, when seeds failed (in this run or, unless
+            ``retry_failed``, before).
     """
     if not isinstance(study, Study):
         raise ValueError(f"study must be a Study, got {type(study).__name__}")
@@ -456,28 +738,54 @@ def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] =
         workers = check_positive_int(workers, "workers")
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
         raise ValueError(f"scheduler must be an address such as 'tcp://host:8786', got {scheduler!r}")
+    if not (isinstance(connect_timeout, (int, float)) and math.isfinite(connect_timeout) and connect_timeout > 0):
+        raise ValueError(f"connect_timeout must be a number of seconds > 0, got {connect_timeout!r}")
+    current = study.code_hash  # before any work: an input the hash cannot see is refused here
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{study.name}.jsonl"
+    path, failed_path = folder / f"{study.name}.jsonl", folder / f"{study.name}.failed.jsonl"
     with _locked(folder, study):
-        stored = {r["seed"] for r in _set_aside(path, study.name)}
-        todo = [seed for seed in range(seeds) if seed not in stored]
+        good = _set_aside(path, study.name)
+        stored = {r["seed"] for r in good}
+        failed = {s: r for s, r in load_failures(study.name, folder).items() if s < seeds and s not in stored}
+        todo = [seed for seed in range(seeds) if seed not in stored and (retry_failed or seed not in failed)]
+        old = sorted({r["code_hash"] for r in good if r["code_hash"] != current})
+        if todo and old:
+            raise ValueError(
+                f"study {study.name!r}: {sum(r['code_hash'] != current for r in good)} of {len(good)} stored records in "
+                f"{path} come from other code (code hash {', '.join(old)}) than the current ({current}); the new "
+                f"seeds would be mixed with them. Check them against the current code with verify_studies "
+                f"(python -m neuralcontrol verify), or move {path.name} aside to start afresh")
         if progress:
-            print(f"study {study.name}: {len(stored)} seed(s) stored, {len(todo)} to run", file=sys.stderr)
+            skipped = f", {len(failed)} failed before (retry_failed runs them)" if failed and not retry_failed else ""
+            print(f"study {study.name}: {len(stored)} seed(s) stored, {len(todo)} to run{skipped}", file=sys.stderr)
+        new_failures = {}
+
+        def on_record(record: dict) -> None:
+            if "failed" in record:
+                new_failures[record["seed"]] = record
+                _append(failed_path, record)
+            else:
+                _append(path, record)
+
         if todo:
-            _run_on_dask(study, todo, path, scheduler=scheduler, workers=workers, progress=progress, client=client)
+            _compute([(study, seed) for seed in todo], on_record, scheduler=scheduler, workers=workers,
+                     progress=progress, client=client, description=f"study {study.name}",
+                     connect_timeout=connect_timeout)
+        recovered = {seed for seed in todo if seed in failed and seed not in new_failures}
+        if recovered:  # a failed seed that now ran: its failure records go
+            kept = [r for s, r in load_failures(study.name, folder).items() if s not in recovered]
+            _write_all(failed_path, kept)
+    remaining = {**{s: r for s, r in failed.items() if s not in recovered}, **new_failures}
+    if remaining:
+        raise FailedSeeds(study.name, {seed: _in_words(r) for seed, r in remaining.items()}, failed_path)
     return load_records(study.name, folder)
 
 
-def _run_on_dask(study: Study, todo: list[int], path: Path, *, scheduler, workers, progress, client) -> None:
-    _compute([(study, seed) for seed in todo], lambda record: _append(path, record), scheduler=scheduler,
-             workers=workers, progress=progress, client=client, description=f"study {study.name}")
-
-
 def _compute(tasks: list[tuple[Study, int]], on_record: Callable[[dict], None], *, scheduler, workers, progress,
-             client, description: str) -> None:
+             client, description: str, connect_timeout: float = 30.0) -> None:
     """Compute the record of every ``(study, seed)`` of ``tasks`` on Dask, handing each to ``on_record`` as it
-    arrives (in the order they finish)."""
+    arrives (in the order they finish): a failure record where the run raised or the task was lost."""
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
@@ -489,17 +797,29 @@ def _compute(tasks: list[tuple[Study, int]], on_record: Callable[[dict], None], 
             own.append(cluster)
             client = Client(cluster)
         else:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout=connect_timeout)
+            except (OSError, TimeoutError) as error:
+                raise ConnectionError(
+                    f"no Dask scheduler answered at {scheduler} within {connect_timeout:g} s "
+                    f"({type(error).__name__}); start one there (dask scheduler, then dask worker {scheduler}) "
+                    f"or check the address") from None
         own.insert(0, client)
     try:
+        if scheduler is not None or not own:  # a cluster started elsewhere: it may lack the study's code
+            _ship_modules(client, {study.name: study for study, _ in tasks}.values())
         # pure=False: each submission its own task; key names the seed, so a retried task is the same task
         # priority: the cluster starts the tasks in the order given (the longest first, where the caller sorted)
-        futures = [client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False,
-                                 priority=len(tasks) - i) for i, (study, seed) in enumerate(tasks)]
+        futures = {client.submit(compute_record, study, seed, key=f"{study.name}-seed-{seed}", pure=False,
+                                 priority=len(tasks) - i): (study, seed) for i, (study, seed) in enumerate(tasks)}
         bar = tqdm(total=len(futures), desc=description, unit="seed", disable=not progress)
         try:
-            for future in as_completed(futures):
-                on_record(future.result())
+            for future in as_completed(list(futures)):
+                try:
+                    record = future.result()
+                except Exception as error:  # the task itself was lost (it killed its workers, say)
+                    record = _failure(*futures[future], error, 0.0)
+                on_record(record)
                 bar.update()
                 future.release()
         finally:
@@ -507,6 +827,66 @@ def _compute(tasks: list[tuple[Study, int]], on_record: Callable[[dict], None], 
     finally:
         for thing in own:
             thing.close()
+
+
+def _ship_modules(client, studies) -> None:
+    """Make the studies' code importable where ``client``'s cluster runs it: check that its scheduler and workers
+    import neuralcontrol at this version, and send them each of the user's modules the studies reach that they
+    cannot import (:meth:`distributed.Client.upload_file`, which also reaches workers that join later)."""
+    import tempfile
+    import zipfile
+
+    from . import __version__
+
+    names = sorted({"neuralcontrol", *(m for study in studies for m in user_modules(study.function)
+                                       if m.split(".")[0] != "neuralcontrol")})
+
+    def importable(names):  # runs on the cluster; defined here, so it travels by value
+        import importlib
+        import sys
+
+        missing = {}
+        for name in names:
+            try:
+                importlib.import_module(name)
+            except Exception as error:
+                missing[name] = f"{type(error).__name__}: {error}"
+        return missing, getattr(sys.modules.get("neuralcontrol"), "__version__", None)
+
+    def where_missing() -> dict[str, tuple[dict, Optional[str]]]:
+        workers = client.run(importable, names, on_error="return")  # a worker lost meanwhile is no answer
+        return {"scheduler": client.run_on_scheduler(importable, names),
+                **{f"worker {address}": result for address, result in workers.items()
+                   if not isinstance(result, BaseException)}}
+
+    found = where_missing()
+    for where, (missing, version) in found.items():
+        if "neuralcontrol" in missing:
+            raise ValueError(f"the cluster's {where} cannot import neuralcontrol ({missing['neuralcontrol']}): "
+                             f"install neuralcontrol {__version__} in the environment it runs in")
+        if version != __version__:
+            raise ValueError(f"the cluster's {where} has neuralcontrol {version}, this machine {__version__}: "
+                             f"install the same version there")
+    ship = sorted({name.split(".")[0] for missing, _ in found.values() for name in missing})
+    with tempfile.TemporaryDirectory() as tmp:
+        for top in ship:
+            module = sys.modules[top]
+            file = Path(module.__file__)
+            if file.name == "__init__.py":  # a package: sent as a zip of its folder
+                archive = Path(tmp) / f"{top}.zip"
+                with zipfile.ZipFile(archive, "w") as out:
+                    for source in sorted(file.parent.rglob("*.py")):
+                        out.write(source, source.relative_to(file.parent.parent))
+                client.upload_file(str(archive))
+            else:
+                client.upload_file(str(file))
+    if ship:
+        still = {where: missing for where, (missing, _) in where_missing().items() if missing}
+        if still:
+            where, missing = next(iter(still.items()))
+            raise ValueError(f"the cluster's {where} cannot import {', '.join(missing)} even after they were sent "
+                             f"({next(iter(missing.values()))}): install what they import there, or put the study's "
+                             f"code in a package installed on the cluster")
 
 
 # --- verifying stored records against the current code ----------------------------------------------------------
@@ -557,7 +937,8 @@ def _largest_change(study: Study, old: Mapping[str, object], new: Mapping[str, o
 
 def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.PathLike, *, k: int = 2,
                    force: bool = False, rerun: bool = True, scheduler: Optional[str] = None,
-                   workers: Optional[int] = None, progress: bool = True, client=None) -> pd.DataFrame:
+                   workers: Optional[int] = None, progress: bool = True, client=None,
+                   connect_timeout: float = 30.0) -> pd.DataFrame:
     """Check stored records against the current code without rerunning whole studies.
 
     For each study whose records came from other code than the current (or every study, with ``force``), re-run
@@ -567,7 +948,8 @@ def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.
     (commit, code hash, seeds re-run, largest relative change, CPU, date); the values and the provenance of the
     run that computed them stay as they are. Otherwise the records are stale: with ``rerun`` the old file is
     kept as ``<study>.superseded.jsonl`` and the study is run afresh (its re-run seeds are kept), without it they
-    are left as they are. Returns one row per study: outcome, seeds re-run, largest change, seconds of the re-runs.
+    are left as they are. A study whose re-run raises is reported as failed and left as it is. Returns one row
+    per study: outcome, seeds re-run, largest change, seconds of the re-runs.
     """
     studies = list(studies.values()) if isinstance(studies, Mapping) else list(studies)
     for study in studies:
@@ -596,8 +978,15 @@ def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.
     if tasks:
         _compute(tasks, lambda record: fresh[record["study"]].__setitem__(record["seed"], record),
                  scheduler=scheduler, workers=workers, progress=progress, client=client,
-                 description=f"verifying {len(plan)} studies")
+                 description=f"verifying {len(plan)} studies", connect_timeout=connect_timeout)
     for name, (study, stored, chosen) in plan.items():
+        failed = {seed: fresh[name][seed] for seed in chosen if "failed" in fresh[name][seed]}
+        if failed:  # the current code does not run: neither re-stamped nor rerun
+            seed, record = next(iter(failed.items()))
+            rows[name] = {"outcome": f"failed (seed {seed}: {_in_words(record)})",
+                          "seeds re-run": " ".join(map(str, chosen)), "largest change": math.nan,
+                          "seconds": sum(r["wall_s"] for r in fresh[name].values()), "code_hash": study.code_hash}
+            continue
         results = [_largest_change(study, stored[seed]["values"], fresh[name][seed]["values"],
                                    same_cpu=stored[seed]["cpu"] == fresh[name][seed]["cpu"]) for seed in chosen]
         ok = all(r[0] for r in results)
@@ -622,7 +1011,8 @@ def verify_studies(studies: Mapping[str, Study] | list[Study], folder: str | os.
                 with _locked(folder, study):
                     for seed in chosen:
                         _append(path, fresh[name][seed])
-                run_study(study, folder, scheduler=scheduler, workers=workers, progress=progress, client=client)
+                run_study(study, folder, scheduler=scheduler, workers=workers, progress=progress, client=client,
+                          connect_timeout=connect_timeout)
     return pd.DataFrame.from_dict(rows, orient="index")
 
 
@@ -640,20 +1030,22 @@ def _locked(folder: Path, study: Study):
 # --- reading the studies ----------------------------------------------------------------------------------------
 
 def study_table(studies: Mapping[str, Study], folder: str | os.PathLike) -> pd.DataFrame:
-    """One row per study: N, median and spread of its headline value, k of N within the paper's claim, whether
-    its records are stale, which code computed or last verified them (``records``), and the summed wall time of
-    its seeds (``seed s``)."""
+    """One row per study: N, median and spread of its headline value, k of N within the claim (where the study
+    names them), whether its records are stale, which code computed or last verified them (``records``), and the
+    summed wall time of its seeds (``seed s``)."""
     rows = {}
     for name, study in studies.items():
         records = load_records(name, folder)
         if records.empty:
             rows[name] = {"result": study.headline, "N": 0, "records": "none stored"}
             continue
-        values = records[study.headline].astype(float)
-        flags = [bool(study.within(row)) for row in records.to_dict("records")]
-        rows[name] = {"result": study.headline, "N": len(records), "median": values.median(),
-                      "min": values.min(), "max": values.max(), "within": sum(flags),
-                      "claim": study.claim, "stale": set(records["code_hash"]) != {study.code_hash},
+        row = {"result": study.headline, "N": len(records)}
+        if study.headline is not None:
+            values = records[study.headline].astype(float)
+            row.update(median=values.median(), min=values.min(), max=values.max())
+        if study.within is not None:
+            row.update(within=sum(bool(study.within(r)) for r in records.to_dict("records")), claim=study.claim)
+        rows[name] = {**row, "stale": set(records["code_hash"]) != {study.code_hash},
                       "records": records_origin(study, folder), "seed s": records["wall_s"].sum()}
     return pd.DataFrame.from_dict(rows, orient="index")
 

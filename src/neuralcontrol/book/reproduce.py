@@ -178,9 +178,14 @@ def _chosen(name: str) -> list:
 
 def _guarded(action, interrupted: str):
     """``action()``, or the command's exit status where it fails: 2 on bad input, 130 when interrupted."""
+    from ..studies import FailedSeeds
+
     try:
         return action()
-    except ValueError as error:
+    except FailedSeeds as error:  # the other seeds are stored
+        print(f"error: {error}", file=sys.stderr)
+        return 1
+    except (ValueError, ConnectionError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -204,7 +209,8 @@ def study_main(args) -> int:
 
     def run_all():
         for study in studies:
-            records = run_study(study, folder, seeds=args.seeds, scheduler=args.scheduler, workers=args.workers)
+            records = run_study(study, folder, seeds=args.seeds, scheduler=args.scheduler, workers=args.workers,
+                                retry_failed=args.retry_failed, connect_timeout=args.connect_timeout)
             print(f"{study.name}: {len(records)} records in {folder / (study.name + '.jsonl')}")
 
     status = _guarded(run_all, "interrupted: the seeds finished so far are stored; rerun the command to resume")
@@ -220,7 +226,8 @@ def verify_main(args) -> int:
 
     folder = Path(args.out) if args.out else project_root() / "results" / "studies"
     table = _guarded(lambda: verify_studies(_chosen(args.name), folder, k=args.seeds_per_study, force=args.force,
-                                            rerun=not args.no_rerun, scheduler=args.scheduler, workers=args.workers),
+                                            rerun=not args.no_rerun, scheduler=args.scheduler, workers=args.workers,
+                                            connect_timeout=args.connect_timeout),
                      "interrupted: the studies verified so far are re-stamped; rerun the command for the rest")
     if isinstance(table, int):
         return table
@@ -234,6 +241,8 @@ def _cluster_arguments(parser) -> None:
     parser.add_argument("--scheduler", help="a Dask scheduler's address (default: a LocalCluster, one worker per core)")
     parser.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     parser.add_argument("--out", help="folder of the records (default: results/studies/)")
+    parser.add_argument("--connect-timeout", type=float, default=30.0,
+                        help="seconds to wait for --scheduler to answer (default 30)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -244,6 +253,8 @@ def main(argv: list[str] | None = None) -> int:
     study.add_argument("--seeds", type=int, help="how many seeds, 0..N-1 (default: the study's own N)")
     _cluster_arguments(study)
     study.add_argument("--list", action="store_true", help="list the studies and their stored records, and exit")
+    study.add_argument("--retry-failed", action="store_true",
+                       help="run the seeds that failed before again (their failures are in NAME.failed.jsonl)")
     verify = commands.add_parser("verify", help="check stored study records against the current code by re-running a "
                                                  "few seeds per study; re-stamp them, or rerun a study that moved")
     verify.add_argument("name", nargs="?", default="all", help="a study of the book, 'all' (default) or module:attribute")
