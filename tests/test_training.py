@@ -62,15 +62,19 @@ def test_interrupted_run_saves_and_resumes(tmp_path):
     straight = nc.train(make_model(), quadratic_loss, epochs=12, lr=0.05, seed=0, progress=False)
     path = tmp_path / "run.pt"
 
-    def interrupting_loss(model, epoch):
-        if epoch == 7:
-            raise KeyboardInterrupt
-        return quadratic_loss(model, epoch)
+    def interrupting_at(stop_epoch):
+        # one loss function for both runs (a checkpoint records the loss's name): Ctrl-C at stop_epoch, or never
+        def loss(model, epoch):
+            if epoch == stop_epoch:
+                raise KeyboardInterrupt
+            return quadratic_loss(model, epoch)
+        return loss
 
     with pytest.raises(KeyboardInterrupt):
-        nc.train(make_model(), interrupting_loss, epochs=12, lr=0.05, seed=0, checkpoint=path,
+        nc.train(make_model(), interrupting_at(7), epochs=12, lr=0.05, seed=0, checkpoint=path,
                  checkpoint_every=1000, progress=False)
-    resumed = nc.train(make_model(), quadratic_loss, epochs=12, lr=0.05, seed=0, checkpoint=path, progress=False)
+    resumed = nc.train(make_model(), interrupting_at(None), epochs=12, lr=0.05, seed=0, checkpoint=path,
+                       progress=False)
     assert resumed.resumed_from == 7
     assert resumed.history == straight.history
     assert torch.equal(params(resumed.model), params(straight.model))

@@ -10,10 +10,16 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import enum
+import functools
+import hashlib
+import inspect
 import math
+import numbers
 import os
 import random
 import sys
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Optional
@@ -88,9 +94,11 @@ def _set_rng_state(state: dict) -> None:
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
-#: Marks a file written by :func:`train`; a file without it is not resumed from.
-CHECKPOINT_FORMAT = "neuralcontrol.train checkpoint 1"
-_CHECKPOINT_KEYS = {"format", "settings", "epoch", "model", "optimizer", "schedule", "history", "validation",
+#: Marks a file written by :func:`train`; a file without it is not resumed from. Format 2 records the run's
+#: definition (``"run"``: the model, the seed and the loss), which resuming checks; format 1 did not.
+CHECKPOINT_FORMAT = "neuralcontrol.train checkpoint 2"
+_FORMAT_PREFIX = "neuralcontrol.train checkpoint"
+_CHECKPOINT_KEYS = {"format", "settings", "run", "epoch", "model", "optimizer", "schedule", "history", "validation",
                     "best_loss", "best_epoch", "best_model", "rng"}
 
 
@@ -103,7 +111,12 @@ def load_checkpoint(path: str | os.PathLike, map_location=None) -> dict:
     except Exception as error:  # torch raises UnpicklingError, RuntimeError, EOFError, OSError ... by cause
         raise ValueError(f"checkpoint {str(path)!r} is not a neuralcontrol checkpoint "
                          f"(it does not load as weights: {type(error).__name__}: {str(error)[:200]})") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT or not _CHECKPOINT_KEYS <= set(state):
+    found = state.get("format") if isinstance(state, dict) else None
+    if isinstance(found, str) and found.startswith(_FORMAT_PREFIX) and found != CHECKPOINT_FORMAT:
+        raise ValueError(f"checkpoint {str(path)!r} has the format {found!r}, this version of neuralcontrol reads "
+                         f"{CHECKPOINT_FORMAT!r} (an older file does not record the run it belongs to, so resuming "
+                         f"from it cannot be checked); train again with a new checkpoint file or delete this one")
+    if not isinstance(state, dict) or found != CHECKPOINT_FORMAT or not _CHECKPOINT_KEYS <= set(state):
         raise ValueError(f"checkpoint {str(path)!r} is not a neuralcontrol checkpoint (it lacks the fields "
                          f"neuralcontrol.train writes); delete it or pass another path")
     return state
@@ -122,6 +135,202 @@ def _check_writable(path: Path) -> None:
 
 def _clone_state(model: nn.Module) -> dict:
     return {name: tensor.detach().clone() for name, tensor in model.state_dict().items()}
+
+
+# What defines a run, written into its checkpoint and compared on resume. Every value is plain data (None, bool,
+# int, float, str, lists, dicts), so the checkpoint still loads with weights_only=True; objects are described by
+# their class and public attributes, tensors by shape, dtype and a sha256 of their bytes, never pickled.
+_DESCRIBE_DEPTH = 6  # deeper objects are described by their class alone
+_DESCRIBE_ITEMS = 64  # a longer list or dict is described by its length and a hash, to keep the checkpoint small
+_HASHED_ITEMS = 100_000  # a longer one by its length alone: looking at every item would cost more than training
+
+
+def _qualname(obj) -> str:
+    return f"{getattr(obj, '__module__', None) or '?'}.{getattr(obj, '__qualname__', None) or type(obj).__qualname__}"
+
+
+def _sha256(data: Optional[bytes]) -> Optional[str]:
+    return None if data is None else hashlib.sha256(data).hexdigest()
+
+
+def _tensor_bytes(tensor: torch.Tensor) -> Optional[bytes]:
+    try:  # viewed as bytes, so every dtype (bfloat16 included) hashes; meta and sparse tensors have no plain bytes
+        flat = tensor.detach().cpu().contiguous().reshape(-1)
+        return flat.view(torch.uint8).numpy().tobytes() if flat.numel() else b""
+    except (RuntimeError, TypeError):
+        return None
+
+
+def _describe(value, depth: int = 0, seen: frozenset = frozenset()):
+    """``value`` as plain data: equal for two runs exactly when they are built alike."""
+    try:
+        return _describe_value(value, depth, seen)
+    except Exception:  # an object that cannot be looked into is still named: describing must never stop training
+        return {"class": _qualname(type(value))}
+
+
+def _describe_value(value, depth: int, seen: frozenset):
+    if value is None or type(value) in (bool, str):
+        return value
+    if isinstance(value, enum.Enum):
+        return f"{_qualname(type(value))}.{value.name}"
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        value = float(value)
+        return "nan" if math.isnan(value) else value  # nan != nan would refuse every resume
+    if isinstance(value, str):
+        return str(value)
+    if isinstance(value, (torch.dtype, torch.device, numbers.Complex)):
+        return str(value)
+    if isinstance(value, nn.Parameter):  # trained: its values change, its shape and dtype do not
+        return {"parameter": list(value.shape), "dtype": str(value.dtype)}
+    if torch.is_tensor(value):
+        return {"tensor": list(value.shape), "dtype": str(value.dtype), "sha256": _sha256(_tensor_bytes(value))}
+    if isinstance(value, np.ndarray):
+        data = None if value.dtype == object else np.ascontiguousarray(value).tobytes()
+        return {"array": list(value.shape), "dtype": str(value.dtype), "sha256": _sha256(data)}
+    if id(value) in seen:  # a cycle
+        return {"class": _qualname(type(value))}
+    inner = seen | {id(value)}
+    if isinstance(value, (list, tuple, set, frozenset, dict)):
+        # containers do not count towards the depth, so that describing a description gives it back unchanged
+        if len(value) > _HASHED_ITEMS:
+            return {"items": len(value), "sha256": None}
+        if isinstance(value, dict):
+            items = {str(k): _describe(v, depth, inner) for k, v in value.items()}
+        else:
+            items = [_describe(v, depth, inner) for v in value]
+            if isinstance(value, (set, frozenset)):
+                items.sort(key=repr)
+        if len(items) > _DESCRIBE_ITEMS:
+            return {"items": len(items), "sha256": _sha256(repr(items).encode())}
+        return items
+    if depth >= _DESCRIBE_DEPTH:
+        return {"class": _qualname(type(value))}
+    if isinstance(value, nn.Module):  # a module in the loss, e.g. an initial state trained alongside the model
+        return _module_definition(value, depth + 1, inner)
+    if isinstance(value, functools.partial):
+        return {"partial": _describe(value.func, depth + 1, inner), "args": _describe(value.args, depth + 1, inner),
+                "keywords": _describe(value.keywords, depth + 1, inner)}
+    if isinstance(value, type):
+        return {"class": _qualname(value)}
+    if isinstance(value, types.MethodType):
+        return {"function": _qualname(value), "of": _describe(value.__self__, depth + 1, inner)}
+    if isinstance(value, types.FunctionType):
+        # a closure is defined by the values it closes over (a cost's weights, its system), not by its name alone
+        cells = {}
+        for name, cell in zip(value.__code__.co_freevars, value.__closure__ or ()):
+            try:
+                cells[name] = _describe(cell.cell_contents, depth + 1, inner)
+            except ValueError:  # a cell not yet filled
+                cells[name] = None
+        described = {"function": _qualname(value), "closure": cells,
+                     "defaults": _describe(value.__defaults__, depth + 1, inner)}
+        if hasattr(value, "run_definition"):
+            described["run_definition"] = _describe(value.run_definition, depth + 1, inner)
+        return described
+    if callable(value) and not hasattr(value, "__dict__"):  # a builtin function or a C-level callable
+        return {"function": _qualname(value)}
+    if hasattr(value, "__dict__"):
+        return {"class": _qualname(type(value)), "attributes": _attributes(value, depth + 1, inner)}
+    text = repr(value)  # an object without attributes: its text, unless that is only its memory address
+    return {"class": _qualname(type(value)), "repr": None if " at 0x" in text else text[:500]}
+
+
+def _attributes(obj, depth: int, seen: frozenset) -> dict:
+    # public attributes only: the constructor's options (NNC's time_offset and time_scale, its time_range); a
+    # module's training flag is a mode, not part of what is trained
+    return {name: _describe(v, depth, seen) for name, v in vars(obj).items()
+            if not name.startswith("_") and name != "training"}
+
+
+def _module_definition(module: nn.Module, depth: int = 0, seen: frozenset = frozenset()) -> dict:
+    """A module's structure: every submodule's class and attributes, every parameter's and buffer's shape and
+    dtype, and the values of the buffers that the library's own modules hold (NNC's ``state_scale``: an option of
+    its constructor); torch's buffers (a batch norm's running statistics) change in training and are not hashed."""
+    modules = {name or "(model)": {"class": _qualname(type(m)), "attributes": _attributes(m, depth + 1, seen)}
+               for name, m in module.named_modules()}
+    constant = {f"{prefix}.{name}" if prefix else name
+                for prefix, m in module.named_modules() if type(m).__module__.startswith("neuralcontrol.")
+                for name, _ in m.named_buffers(recurse=False)}
+    tensors = {}
+    for name, tensor in module.state_dict(keep_vars=True).items():
+        entry = {"shape": list(tensor.shape), "dtype": str(tensor.dtype)}
+        if name in constant:
+            entry["sha256"] = _sha256(_tensor_bytes(tensor))
+        tensors[name] = entry
+    return {"class": _qualname(type(module)), "tensors": tensors, "modules": modules}
+
+
+def _loss_definition(loss_fn) -> dict:
+    """The loss by its qualified name and, for the library's losses (:func:`trajectory_loss`,
+    :func:`solution_loss`), the ``run_definition`` they carry: system, cost, initial states, solver options. A
+    function of one's own is named only: what it closes over may be state it keeps (a list of calls)."""
+    named = loss_fn.func if isinstance(loss_fn, functools.partial) else loss_fn
+    kind = named if isinstance(named, (types.FunctionType, types.MethodType, types.BuiltinFunctionType)) \
+        else type(named)
+    definition = {"function": _qualname(kind)}
+    if isinstance(loss_fn, functools.partial):
+        definition["partial"] = {"args": _describe(loss_fn.args), "keywords": _describe(loss_fn.keywords)}
+    if hasattr(loss_fn, "run_definition"):
+        definition["run_definition"] = _describe(loss_fn.run_definition)
+    return definition
+
+
+def _run_definition(model: nn.Module, seed: Optional[int], loss_fn) -> dict:
+    return {"model": _module_definition(model), "seed": seed, "loss": _loss_definition(loss_fn)}
+
+
+class _Absent:
+    def __repr__(self) -> str:
+        return "absent"
+
+
+_ABSENT = _Absent()
+
+
+def _field(path: str, key: str) -> str:
+    # a parameter's or submodule's name in brackets (net.0.weight is one name), an attribute's after a dot
+    if not key.isidentifier() or path.rsplit(".", 1)[-1] in ("tensors", "modules"):
+        return f"{path}[{key!r}]"
+    return f"{path}.{key}" if path else key
+
+
+def _differences(saved, current, path: str) -> list[tuple[str, object, object]]:
+    """``(field, checkpoint's value, this run's value)`` for every leaf that differs."""
+    if isinstance(saved, dict) and isinstance(current, dict):
+        found = []
+        for key in [*saved, *(k for k in current if k not in saved)]:
+            field_ = _field(path, key)
+            if key not in saved or key not in current:
+                found.append((field_, saved.get(key, _ABSENT), current.get(key, _ABSENT)))
+            else:
+                found += _differences(saved[key], current[key], field_)
+        return found
+    if isinstance(saved, list) and isinstance(current, list) and len(saved) == len(current) \
+            and any(isinstance(v, (dict, list)) for v in saved):
+        return [d for i, (a, b) in enumerate(zip(saved, current)) for d in _differences(a, b, f"{path}[{i}]")]
+    return [] if saved == current and type(saved) is type(current) else [(path, saved, current)]
+
+
+def _check_same_run(path: Path, saved: dict, current: dict) -> None:
+    """Refuse to resume a run of another model, seed or loss: it would train on silently from another run's state
+    (or stop in ``load_state_dict`` with torch's error). The first four differences are named, the model's first."""
+    found = _differences(saved, current, "")
+    if not found:
+        return
+
+    def text(value) -> str:
+        value = repr(value)
+        return value if len(value) <= 200 else value[:200] + "..."
+
+    shown = "; ".join(f"{name} is {text(a)} in the checkpoint, {text(b)} in this run" for name, a, b in found[:4])
+    more = f" (and {len(found) - 4} more differences)" if len(found) > 4 else ""
+    raise ValueError(f"checkpoint {str(path)!r} was written by another run: {shown}{more}; resume with the same run "
+                     f"(the same model, seed and loss) or use a new checkpoint file")
 
 
 @dataclass
@@ -170,6 +379,17 @@ def train(
     model is built, then trained, so its initialisation is part of the seeded run. A model passed
     already built keeps the initialisation it has; the seed then governs the training's random draws only.
 
+    A checkpoint holds the training state (weights, optimiser, schedule, history, best model, every generator's
+    state) and what defines the run: the optimiser's settings, the seed, the model (every submodule's class and
+    public attributes, activations and options such as an NNC's ``time_range`` included; every parameter's and
+    buffer's name, shape and dtype; a hash of the library's own buffers, such as ``state_scale``) and the loss (its
+    qualified name and, for :func:`trajectory_loss` and :func:`solution_loss`, their system, cost, initial states
+    and solver options). Resuming compares all of it before any step and before loading the weights, and a
+    difference raises ``ValueError`` naming the field, the checkpoint's value and this run's. Objects are
+    described by their class and attributes and tensors by shape, dtype and a sha256 of their bytes, so the file
+    loads with ``weights_only=True`` (:func:`load_checkpoint`). A loss function of one's own is recorded by name
+    only; what it closes over is not compared.
+
     Args:
         model: the controller, or a function of no arguments that builds it (moved to ``device`` when
             one is given).
@@ -183,7 +403,8 @@ def train(
             function); ``None`` leaves them as they are.
         device: where to train; default: leave the model where it is.
         checkpoint: a file to save to every ``checkpoint_every`` epochs, on interruption and at the
-            end; when the file exists the run resumes from it (weights, optimiser, history, RNG).
+            end; when the file exists the run resumes from it (weights, optimiser, history, RNG), after
+            checking that it was written by the same run (see above).
         progress: show a tqdm progress bar.
         lr_lambda: multiplies every group's learning rate by ``lr_lambda(epoch)`` (a
             ``LambdaLR`` schedule, saved in the checkpoint); ``None`` keeps it constant.
@@ -216,6 +437,7 @@ def train(
                                  f"this run has {name}={value!r}; resume with the same setting or use a new checkpoint")
     if seed is not None:
         seed = check_nonnegative_int(seed, "seed")
+    run_seed = seed  # before a builder's seeding clears it: the seed is part of what defines the run
     if not isinstance(model, nn.Module):
         if not callable(model):
             raise ValueError(f"model must be an nn.Module or a function that builds one, got {type(model).__name__}")
@@ -228,6 +450,11 @@ def train(
         model = built
     if device is not None:
         model.to(device)
+    # only a checkpointed run is described; the check comes before any step and before load_state_dict, so
+    # a model of another shape is named here rather than in torch's error
+    run = _run_definition(model, run_seed, loss_fn) if path is not None else None
+    if saved is not None:
+        _check_same_run(path, saved["run"], run)
     params = list(model.parameters()) if parameters is None else list(parameters)
     # foreach: one multi-tensor update instead of a loop over the parameters; for the book's small networks
     # the loop's per-tensor overhead was half of an epoch on the CPU (the update itself is the same)
@@ -257,7 +484,8 @@ def train(
             return
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(path.suffix + ".tmp")
-        torch.save({"format": CHECKPOINT_FORMAT, "settings": settings, "epoch": epoch, "model": model.state_dict(), "optimizer": opt.state_dict(),
+        torch.save({"format": CHECKPOINT_FORMAT, "settings": settings, "run": run, "epoch": epoch,
+                    "model": model.state_dict(), "optimizer": opt.state_dict(),
                     "schedule": None if schedule is None else schedule.state_dict(),
                     "history": history, "validation": validation,
                     "best_loss": best_loss, "best_epoch": best_epoch,
@@ -370,6 +598,9 @@ def trajectory_loss(
             x, u = rollout(system, x0, T, controller=model)
         return sign * cost(x, u).mean()
 
+    # what a checkpoint of train() records of this loss, as plain data, and checks on resume
+    loss_fn.run_definition = {"loss": "neuralcontrol.trajectory_loss", "system": _describe(system),
+                              "cost": _describe(cost), "x0": _describe(x0), "T": T, "maximize": bool(maximize)}
     return loss_fn
 
 
@@ -395,6 +626,13 @@ def solution_loss(
     def loss_fn(model: nn.Module, epoch: int) -> torch.Tensor:
         return sign * cost(solve(system, model, x0, t, **solver)).mean()
 
+    # what a checkpoint of train() records of this loss and checks on resume; the solver's options with solve's
+    # defaults filled in, so that naming a default or leaving it out is one run
+    defaults = {name: p.default for name, p in inspect.signature(solve).parameters.items()
+                if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    loss_fn.run_definition = {"loss": "neuralcontrol.solution_loss", "system": _describe(system),
+                              "cost": _describe(cost), "x0": _describe(x0), "t": _describe(t),
+                              "maximize": bool(maximize), "solver": _describe({**defaults, **solver})}
     return loss_fn
 
 
