@@ -82,7 +82,10 @@ class ContinuousCost:
     Args:
         running: ``L(t, x, u) -> (len(t), batch)`` for all grid points at once, with ``t`` of shape
             ``(len(t), 1)``, ``x`` ``(len(t), batch, n)``, ``u`` ``(len(t), batch, m)``; or ``None``.
-        terminal: ``V(x_N) -> (batch,)``; or ``None``.
+        terminal: ``V(x_N) -> (batch,)``, one value per trajectory; or ``None``.
+
+    A cost of another shape raises ``ValueError`` (a ``(batch, 1)`` terminal cost would broadcast into a
+    ``(batch, batch)`` J).
     """
 
     def __init__(self, running=None, terminal=None):
@@ -96,14 +99,13 @@ class ContinuousCost:
             t, x, u = solution.t, solution.x, solution.u
         if x is None or x.dim() != 3 or t is None or t.shape[0] != x.shape[0]:
             raise ValueError("need t (N,) and x (N, batch, n) on the same grid")
-        J = x.new_zeros(x.shape[1])
+        batch = x.shape[1]
+        J = x.new_zeros(batch)
         if self.running is not None:
-            L = self.running(t.reshape(-1, 1), x, u)
-            if L.shape != x.shape[:2]:
-                raise ValueError(f"running cost must return shape {tuple(x.shape[:2])}, got {tuple(L.shape)}")
+            L = _checked(self.running(t.reshape(-1, 1), x, u), (x.shape[0], batch), "running")
             J = J + torch.trapezoid(L, t.to(L), dim=0)
         if self.terminal is not None:
-            J = J + self.terminal(x[-1])
+            J = J + _checked(self.terminal(x[-1]), (batch,), "terminal")
         return J
 
 

@@ -16,7 +16,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
-from .nnc import NNC
+from .nnc import NNC, check_input_dtype
 
 __all__ = ["NNCEnsemble"]
 
@@ -28,6 +28,9 @@ class NNCEnsemble(nn.Module):
     shape ``(E, batch, n)``) or for step ``k`` (open loop). ``schedule(T)`` is ``(T, E, m)``, so a rollout
     from ``E`` copies of the initial state runs every member at once. :meth:`member` gives one member back
     as a plain :class:`NNC`.
+
+    The members must share one dtype, the ensemble's; a floating-point ``x`` or ``k`` of another dtype raises
+    ``ValueError``, as for an NNC.
     """
 
     def __init__(self, members: Sequence[NNC]):
@@ -38,6 +41,9 @@ class NNCEnsemble(nn.Module):
         shapes = [[tuple(p.shape) for p in m.parameters()] for m in members]
         if any(s != shapes[0] for s in shapes) or any(m.closed_loop != members[0].closed_loop for m in members):
             raise ValueError("members must share one architecture (layer sizes and open or closed loop)")
+        dtypes = sorted({str(p.dtype) for m in members for p in m.parameters()})
+        if len(dtypes) > 1:  # stacking them would promote some layers and not others
+            raise ValueError(f"members must share one dtype, got {', '.join(dtypes)}: convert them alike (.double())")
         first = members[0]
         self.template = copy.deepcopy(first)  # the architecture: activations, output map, input scaling
         self.layers = [i for i, layer in enumerate(first.net) if isinstance(layer, nn.Linear)]
@@ -69,10 +75,12 @@ class NNCEnsemble(nn.Module):
     def forward(self, k, x: torch.Tensor | None = None) -> torch.Tensor:
         t = self.template
         param = self.weights[0]
+        check_input_dtype(x, param.dtype, "x", "NNCEnsemble", "its members")
         if t.closed_loop:
             if x is None or x.dim() != 3 or x.shape[0] != self.size or x.shape[2] != t.n_states:
                 raise ValueError(f"x must have shape ({self.size}, batch, {t.n_states}) for a closed-loop ensemble")
             return self._net(x / t.state_scale)
+        check_input_dtype(k, param.dtype, "k", "NNCEnsemble", "its members")
         k = torch.as_tensor(k, dtype=param.dtype, device=param.device).reshape(1, -1, 1)
         u = self._net(((k - t.time_offset) / t.time_scale).expand(self.size, -1, 1))
         batch = 1 if x is None else x.shape[-2]

@@ -3,6 +3,9 @@
 Open loop: ``u_k = NNC(k)`` (``k`` mapped to [-1, 1] when ``time_range`` is given). Closed loop:
 ``u_k = NNC(x_k)``. Both are called as
 ``controller(k, x_k)`` by :func:`neuralcontrol.rollout`, so either kind drops into the same rollout.
+
+An NNC computes in the dtype of its parameters (float32 unless built with ``dtype=`` or converted with
+``.double()``) and refuses a floating-point input of another dtype rather than mix precisions.
 """
 
 from __future__ import annotations
@@ -15,6 +18,27 @@ from torch import nn
 from .._checks import check_bounds, check_hidden_sizes, check_positive_int
 
 __all__ = ["NNC", "mlp"]
+
+_CONVERSIONS = {torch.float64: ".double()", torch.float32: ".float()", torch.float16: ".half()",
+                torch.bfloat16: ".bfloat16()"}
+
+
+def check_dtype(dtype, name: str = "dtype") -> Optional[torch.dtype]:
+    """``None`` or a floating-point torch dtype (``torch.float64``), else ``ValueError``."""
+    if dtype is not None and not (isinstance(dtype, torch.dtype) and dtype.is_floating_point):
+        raise ValueError(f"{name} must be a floating-point torch dtype such as torch.float64, or None, got {dtype!r}")
+    return dtype
+
+
+def check_input_dtype(value, dtype: torch.dtype, name: str, owner: str, built: str = "") -> None:
+    """Refuse a floating-point tensor ``value`` whose dtype is not the controller's ``dtype``: torch would fail
+    deep inside the network (a float64 state in a float32 layer) or compute silently in the wider dtype.
+    ``built``: what takes ``dtype=`` (the controller itself by default)."""
+    if torch.is_tensor(value) and value.dtype != dtype and value.is_floating_point():
+        convert = _CONVERSIONS.get(value.dtype, f".to({value.dtype})")
+        raise ValueError(f"{name} is {value.dtype} but the {owner}'s parameters are {dtype}: build "
+                         f"{built or 'the ' + owner} with dtype={value.dtype} or convert the {owner} with {convert}, "
+                         f"or give {name} as {dtype}")
 
 
 def mlp(
@@ -53,7 +77,15 @@ class NNC(nn.Module):
             A small positive value keeps narrow ReLU layers from starting dead.
         state_scale: closed loop only; the network sees ``x / state_scale`` (a number, or one per
             state component), which keeps inputs of order one.
+        dtype: the floating-point dtype of the parameters and buffers, e.g. ``torch.float64``; ``None`` keeps
+            torch's default (float32). The network is initialised as without it and then converted, so
+            ``NNC(..., dtype=torch.float64)`` has exactly the weights of ``NNC(...).double()`` from the same seed.
+
+    Called with a floating-point ``x`` (or, open loop, a floating-point tensor of times ``k``) of another dtype
+    than its parameters, an NNC raises ``ValueError``: build it with ``dtype=`` or convert it (``.double()``).
     """
+
+    _time_name = "k"  # what the first argument is called in messages: a step here, a time for a NODEC
 
     def __init__(
         self,
@@ -68,8 +100,10 @@ class NNC(nn.Module):
         output_bias: bool = True,
         bias_init: Optional[float] = None,
         state_scale: float | Sequence[float] = 1.0,
+        dtype: Optional[torch.dtype] = None,
     ):
         super().__init__()
+        dtype = check_dtype(dtype)
         self.n_controls = check_positive_int(n_controls, "n_controls")
         self.closed_loop = bool(closed_loop)
         if self.closed_loop:
@@ -92,12 +126,17 @@ class NNC(nn.Module):
             raise ValueError(f"state_scale must be positive, one value or one per state, got {state_scale!r}")
         self.register_buffer("state_scale", scale)
         self.net = mlp(n_inputs, self.n_controls, hidden, activation, output_bias)
+        # the input layer, whose weight gives the dtype at every call, kept unregistered (it is net's already):
+        # indexing the Sequential at every call would cost more than the dtype check itself
+        object.__setattr__(self, "_input_layer", self.net[0])
         if bias_init is not None:
             bias_init = float(bias_init)
             for layer in list(self.net)[:-1]:
                 if isinstance(layer, nn.Linear):
                     nn.init.constant_(layer.bias, bias_init)
         self.output = output if output is not None else nn.Identity()
+        if dtype is not None:  # after the initialisation, so the weights are exactly those of .to(dtype)
+            self.to(dtype)
 
     def forward(self, k: int | torch.Tensor, x: Optional[torch.Tensor] = None) -> torch.Tensor:
         """Control for step ``k`` and states ``x`` of shape ``(batch, n)``; returns ``(batch, m)``."""
@@ -105,7 +144,10 @@ class NNC(nn.Module):
             if x is None or not torch.is_tensor(x) or x.dim() != 2 or x.shape[1] != self.n_states:
                 shape = None if x is None else tuple(getattr(x, "shape", ()))
                 raise ValueError(f"x must have shape (batch, {self.n_states}) for a closed-loop NNC, got {shape}")
+            check_input_dtype(x, self._input_layer.weight.dtype, "x", type(self).__name__)
             return self.output(self.net(x / self.state_scale))
+        # open loop, x only gives the batch; a state of another dtype would still meet a control of this one
+        check_input_dtype(x, self._input_layer.weight.dtype, "x", type(self).__name__)
         batch = 1 if x is None else x.shape[0]
         u = self._open_loop(k)
         return u.expand(batch, self.n_controls) if u.shape[0] == 1 else u
@@ -114,7 +156,8 @@ class NNC(nn.Module):
         """``u`` at the steps or times ``k`` (a number or a 1-D tensor), ``(len(k), m)``."""
         # A solver calls this at every evaluation of a NODEC's vector field, where a few small torch calls are
         # the whole cost: the input layer gives the dtype, and the identity time map is skipped.
-        weight = self.net[0].weight
+        weight = self._input_layer.weight
+        check_input_dtype(k, weight.dtype, self._time_name, type(self).__name__)
         k = torch.as_tensor(k, dtype=weight.dtype, device=weight.device).reshape(-1, 1)
         if self.time_offset != 0.0 or self.time_scale != 1.0:
             k = (k - self.time_offset) / self.time_scale
@@ -126,6 +169,7 @@ class NNC(nn.Module):
         T, batch = x.shape[0], x.shape[1]
         if self.closed_loop:
             return self.forward(t, x.reshape(T * batch, -1)).reshape(T, batch, self.n_controls)
+        check_input_dtype(x, self._input_layer.weight.dtype, "x", type(self).__name__)
         return self._open_loop(t)[:, None, :].expand(T, batch, self.n_controls)
 
     def schedule(self, T: int) -> torch.Tensor:

@@ -10,7 +10,9 @@ controller ignores ``x``; a closed-loop one ignores ``t``.
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Callable, Optional, Sequence
 
 import torch
@@ -23,6 +25,9 @@ __all__ = ["ControlledVectorField", "ClosedLoop", "Solution", "solve", "check_ti
            "stitch", "rk4_step", "RK4Discretisation", "euler_maruyama"]
 
 Controller = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+# torchdiffeq's fixed-grid methods, the ones that take options["step_size"]; the others choose their own steps
+FIXED_STEP_METHODS = ("euler", "midpoint", "heun2", "heun3", "rk4", "explicit_adams", "implicit_adams", "fixed_adams")
 
 
 class ControlledVectorField(abc.ABC):
@@ -83,6 +88,48 @@ def check_time_grid(t: torch.Tensor, name: str = "t") -> torch.Tensor:
     return t
 
 
+def _torchdiffeq_methods() -> Optional[tuple[str, ...]]:
+    try:  # torchdiffeq's table of solvers is not public API: without it, torchdiffeq names a bad method itself
+        from torchdiffeq._impl.odeint import SOLVERS
+    except ImportError:
+        return None
+    return tuple(SOLVERS)
+
+
+def _check_solver(method: Optional[str], options: Optional[dict], t: torch.Tensor) -> None:
+    """Refuse solver settings that torchdiffeq would take without a word and answer wrongly with on the grid ``t``:
+    an unknown ``method``, ``options`` that are not a dict, and a ``step_size`` that is not a finite number > 0,
+    that is given to a method choosing its own steps (torchdiffeq ignores it), or that is longer than the smallest
+    interval of ``t`` (torchdiffeq would step over grid points and interpolate the solution linearly there)."""
+    methods = _torchdiffeq_methods()
+    if method is not None and methods is not None and method not in methods:
+        raise ValueError(f"method must be one of torchdiffeq's {', '.join(map(repr, methods))}; got {method!r}")
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict of torchdiffeq options, got {type(options).__name__}")
+    h = options.get("step_size")
+    if h is None:
+        return
+    if method not in FIXED_STEP_METHODS:
+        raise ValueError(f"options['step_size'] = {h!r} is for the fixed-step methods "
+                         f"({', '.join(map(repr, FIXED_STEP_METHODS))}); method {method!r} chooses its own steps and "
+                         f"would ignore it (set rtol and atol instead)")
+    if torch.is_tensor(h) and h.numel() == 1:
+        h = h.item()
+    if isinstance(h, bool) or not isinstance(h, Real) or not math.isfinite(h) or h <= 0:
+        raise ValueError(f"options['step_size'] must be a finite number > 0, got {h!r}")
+    smallest = float((t[1:] - t[:-1]).min())
+    # The grid's times are rounded to its dtype, so the intervals of an evenly spaced grid are off by up to an ulp
+    # of its largest time (linspace(0, 2, 21): 0.09999999999999987): a step of T / steps on steps + 1 points, as the
+    # book takes, is the interval and must pass. A few ulps of the largest time cover that rounding.
+    slack = 4 * torch.finfo(t.dtype).eps * float(t.abs().max())
+    if h > smallest + slack:
+        raise ValueError(f"options['step_size'] = {h!r} is longer than the smallest interval of the time grid "
+                         f"({smallest!r}): torchdiffeq would step over grid points and interpolate the solution "
+                         f"between its steps; give a step_size of at most {smallest!r}, or none to step on the grid")
+
+
 @dataclass
 class Solution:
     """``x``: ``(len(t), batch, n)``; ``u``: the control on the same grid, ``(len(t), batch, m)``;
@@ -114,12 +161,18 @@ def solve(
     ``method``, ``rtol``, ``atol`` and ``options`` go to ``odeint`` as they are (for a fixed-step
     method such as ``"rk4"``, ``options={"step_size": h}``); ``adjoint=True`` uses
     ``odeint_adjoint`` (memory constant in the number of steps, gradients by a backward solve).
+
+    They are validated against the grid first, since torchdiffeq takes some wrong ones without a word: ``method``
+    must be one of torchdiffeq's, ``options`` a dict, and a ``step_size`` a finite number > 0, for a fixed-step
+    method, and no longer than the smallest interval of ``t`` (up to the rounding of the grid's times), else
+    ``ValueError``. A longer step would be interpolated between grid points, a wrong solution on the grid.
     """
     from torchdiffeq import odeint, odeint_adjoint
 
     x0 = check_state(x0, system.n_states, "x0")
     t = check_time_grid(t).to(dtype=x0.dtype, device=x0.device)
     rtol, atol = check_positive(rtol, "rtol"), check_positive(atol, "atol")
+    _check_solver(method, options, t)
     loop = ClosedLoop(system, controller)
     integrate = odeint_adjoint if adjoint else odeint
     kwargs = dict(method=method, rtol=rtol, atol=atol, options=options)
