@@ -88,9 +88,13 @@ def test_single_sourcing_policy_cost_refuses_bad_input():
         nc.single_sourcing_policy_cost(setup.system, setup.demand, policy, [0.5])
     with pytest.raises(ValueError, match="system"):
         nc.single_sourcing_policy_cost(DualSourcingSetup().system, setup.demand, policy, [0])
-    with pytest.raises(ValueError, match="max_states"):
+    # orders of 1 against a mean demand of 2: the backlog drifts down, named before the state limit is reached
+    with pytest.raises(ValueError, match="orders do not rise as the inventory position falls"):
         nc.single_sourcing_policy_cost(setup.system, setup.demand, lambda k, x: x[:, :1] * 0 + 1, [0],
                                        max_states=50)
+    # the base-stock policy at level 4 reaches the five stock levels 0..4: more than a limit of 3
+    with pytest.raises(ValueError, match="max_states=3"):
+        nc.single_sourcing_policy_cost(setup.system, setup.demand, policy, [0], max_states=3)
 
 
 def test_plot_seed_values_needs_one_flag_per_value():

@@ -96,7 +96,7 @@ def optimal_base_stock(system: SingleSourcing, demand: DiscreteDemand) -> BaseSt
 
 
 def single_sourcing_policy_cost(system: SingleSourcing, demand: DiscreteDemand, policy, initial_state, *,
-                                max_states: int = 200_000) -> float:
+                                max_states: int = 200_000, position_bound: int | None = None) -> float:
     """Exact long-run cost per period of a stationary ``policy`` (a controller ``policy(k, x)``, such as a
     trained NNC, called with ``k = 0``) from ``initial_state`` ``[I, pipeline]``.
 
@@ -104,10 +104,30 @@ def single_sourcing_policy_cost(system: SingleSourcing, demand: DiscreteDemand, 
     vectorised), and the cost is ``sum_s pi(s) E[c | s]`` with ``pi`` the Cesàro limit of the chain from
     the start (as :func:`neuralcontrol.evaluate_policy` values a dual-sourcing policy): no simulation.
     Orders are rounded to integers, as the rollout's integer orders are.
+
+    The reachable set is finite exactly when the inventory position ``IP = I + sum(pipeline)``, which moves by
+    ``q - d`` each period, stays bounded (its pipeline then holds orders placed at a bounded ``IP``). A policy
+    whose orders do not fall as ``IP`` rises (or rise as it falls), such as one that ignores the inventory,
+    drifts away a few units a period, and the search would add a handful of states per level for tens of
+    thousands of levels. So the paths of the smallest demand every period and of the largest are followed
+    first (where such a drift shows soonest, one policy call a period), and a state on them or in the search
+    whose ``IP`` lies more than ``position_bound`` from the start's raises ``ValueError`` at once, saying what
+    the policy orders there. The default, ``20 (l + 1) max(D)``, is twenty of the largest lead-time demands: the
+    optimal base-stock level is at most one (the lead-time demand never exceeds it), so a policy that starts
+    near its level moves a few units. What the test proves is that a state that far from the start is
+    reachable, not that the chain is unbounded: no test on finitely many states can (a policy that turns back
+    beyond them is bounded), so a bounded policy that holds that much more stock or backlog than it starts
+    with is refused too, and the message says to raise ``position_bound``. The search also stops at more than
+    ``max_states`` states. Neither limit changes the value of a policy that stays within them.
     """
     if not isinstance(system, SingleSourcing):
         raise ValueError(f"system must be a SingleSourcing, got {type(system).__name__}")
+    if not isinstance(demand, DiscreteDemand):
+        raise ValueError(f"demand must be a DiscreteDemand, got {type(demand).__name__}")
     max_states = check_positive_int(max_states, "max_states")
+    if position_bound is None:
+        position_bound = 20 * (system.l + 1) * max(demand.max, 1)  # max(D) = 0: still a unit
+    position_bound = check_positive_int(position_bound, "position_bound")
     start = np.asarray(initial_state, dtype=np.float64).reshape(-1)
     if start.shape != (system.n_states,) or np.any(start != np.round(start)):
         raise ValueError(f"initial_state must hold {system.n_states} integers [I, pipeline], got {initial_state!r}")
@@ -115,22 +135,55 @@ def single_sourcing_policy_cost(system: SingleSourcing, demand: DiscreteDemand, 
     pmf = np.asarray(demand.pmf, dtype=np.float64)
     parameter = next(iter(policy.parameters()), None) if isinstance(policy, torch.nn.Module) else None
     dtype = parameter.dtype if parameter is not None else torch.float64
+
+    def orders(x: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():  # the policy sees the states in its own precision (integers: exact either way)
+            return torch.round(policy(0, x.to(dtype)).to(torch.float64).reshape(len(x), 1))
+
+    start_position = int(start.sum())
+
+    def within_bound(nxt: torch.Tensor) -> None:  # raises at the first reachable state beyond position_bound
+        drift = (system.inventory_position(nxt) - start_position).abs()
+        if float(drift.max()) > position_bound:
+            row = int(drift.argmax())
+            raise ValueError(_drift_message(demand, nxt[row], float(orders(nxt[row : row + 1])[0, 0]),
+                                            start_position, position_bound))
+
+    # A drift shows first on the path of the smallest demand every period (up) and of the largest (down): both
+    # are followed, one policy call a period, until each repeats a state (a bounded policy: within a few periods).
+    x = torch.tensor(np.stack([start, start]), dtype=torch.float64)
+    extremes = torch.tensor([[demand.support[0]], [demand.max]], dtype=torch.float64)
+    seen, cycled = ({tuple(start.astype(np.int64))}, {tuple(start.astype(np.int64))}), [False, False]
+    for _ in range(max_states):
+        x = system.step(x, orders(x), 0, w=extremes)
+        within_bound(x)
+        for path, state in enumerate(map(tuple, x.numpy().astype(np.int64))):
+            cycled[path] = cycled[path] or state in seen[path]
+            seen[path].add(state)
+        if all(cycled):
+            break
+    else:  # the start and max_states states after it on a path that has not repeated: all reachable, all new
+        raise ValueError(f"more than max_states={max_states} states are reachable, all within "
+                         f"position_bound={position_bound} of the start's inventory position {start_position}: "
+                         f"raise max_states to value this policy")
+
     index = {tuple(start.astype(np.int64)): 0}
     states, frontier, successors, costs = [start.astype(np.int64)], [0], {}, {}
     while frontier:
         x = torch.tensor(np.stack([states[i] for i in frontier]), dtype=torch.float64)
-        with torch.no_grad():  # the policy sees the states in its own precision (integers: exact either way)
-            q = torch.round(policy(0, x.to(dtype)).to(torch.float64).reshape(len(frontier), 1))
+        q = orders(x)
         new = []
         for d, w in zip(support.tolist(), pmf.tolist()):
             nxt = system.step(x, q, 0, w=torch.full((len(frontier), 1), float(d), dtype=torch.float64))
+            within_bound(nxt)
             cost = holding_and_shortage(nxt[:, 0], system.h, system.b).numpy()
             for row, (i, s) in enumerate(zip(frontier, nxt.numpy().astype(np.int64))):
                 key = tuple(s)
                 if key not in index:
                     if len(states) >= max_states:
-                        raise ValueError(f"more than max_states={max_states} states are reachable: the policy's "
-                                         f"orders grow without bound")
+                        raise ValueError(f"more than max_states={max_states} states are reachable, all within "
+                                         f"position_bound={position_bound} of the start's inventory position "
+                                         f"{start_position}: raise max_states to value this policy")
                     index[key] = len(states)
                     states.append(s)
                     new.append(index[key])
@@ -141,6 +194,26 @@ def single_sourcing_policy_cost(system: SingleSourcing, demand: DiscreteDemand, 
     cols = np.array([successors[i] for i in range(n)], dtype=np.int64)
     pi, _ = _limit_distribution(_transition_matrix(cols, pmf, n), 0)
     return float(pi @ np.array([costs[i] for i in range(n)]))
+
+
+def _drift_message(demand: DiscreteDemand, state: torch.Tensor, order: float, start_position: int,
+                   position_bound: int) -> str:
+    """Why a state beyond ``position_bound`` ends the exact evaluation: where it is and what the policy orders."""
+    position, order = int(state.sum()), int(order)
+    where = (f"a state with inventory position {position} is reachable, more than position_bound={position_bound} "
+             f"from the start's {start_position} (state {[int(v) for v in state.tolist()]})")
+    if position > start_position and order > demand.support[0]:
+        why = (f"; the policy still orders {order} there, more than the smallest demand {demand.support[0]} "
+               f"(mean {demand.mean:.4g}): its orders do not fall as the inventory position rises, so the stock can "
+               f"grow without bound")
+    elif position < start_position and order < demand.max:
+        why = (f"; the policy still orders only {order} there, less than the largest demand {demand.max} "
+               f"(mean {demand.mean:.4g}): its orders do not rise as the inventory position falls, so the backlog "
+               f"can grow without bound")
+    else:
+        why = ""
+    return (f"{where}{why}; no finite long-run cost is computed (a policy that really holds this much more stock "
+            f"or backlog than it starts with needs a larger position_bound)")
 
 
 def _cdi_grid(expedited_levels, regular_levels, regular_caps) -> np.ndarray:

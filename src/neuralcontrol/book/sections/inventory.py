@@ -15,6 +15,7 @@ import pandas as pd
 import torch
 from torch import nn
 
+from ..._checks import check_nonnegative_int, check_positive
 from ...baselines import (BaseStockSolution, DPResult, DualSourcingMDP, dual_sourcing_mdp,
                           evaluate_policy, optimal_base_stock, single_sourcing_policy_cost, solve_average_cost,
                           state_policy)
@@ -23,27 +24,70 @@ from ...dynamics import DiscreteDemand, DualSourcing, SingleSourcing, average_co
 from ...training import TrainResult, cosine_schedule, seed_everything, train
 
 __all__ = ["SingleSourcingSetup", "DualSourcingSetup", "SingleSourcingRun", "DualSourcingRun", "single_sourcing",
-           "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc",
-           "policy_table"]
+           "dual_sourcing", "single_sourcing_optimum", "dual_sourcing_optimum", "train_nnc", "policy_table",
+           "PAPER_DEMAND", "stock_unit", "ScaledOrders"]
+
+
+#: The paper's demand, D ~ U{0, 4} (§2.3): the default of the single-sourcing setup.
+PAPER_DEMAND = DiscreteDemand.uniform(0, 4)
+
+
+def stock_unit(lead_time: int, demand: DiscreteDemand) -> float:
+    """The unit of stock the single-sourcing NNC works in: the mean demand over the ``l + 1`` periods an order
+    covers, ``(l + 1) E[D]``, over the paper's (l = 0, U{0, 4}: 2).
+
+    The network sees the state ``[I, pipeline]`` divided by the unit and its output is multiplied by it before
+    the floor, so its weights are the same numbers whatever the demand's size: a demand c times larger (support
+    and lead time alike) has the same network ordering c times more, and RMSprop's steps do not depend on the
+    loss's scale. The paper's instance has the unit exactly 1 (its mean over itself), so the book's NNC is
+    idinn's as it was.
+    """
+    lead_time = check_nonnegative_int(lead_time, "lead_time")
+    if not isinstance(demand, DiscreteDemand):
+        raise ValueError(f"demand must be a DiscreteDemand, got {type(demand).__name__}")
+    if demand.mean <= 0:
+        raise ValueError(f"demand must have a positive mean for the network's unit to follow from it, got "
+                         f"{demand!r}; give the setup a unit")
+    return (lead_time + 1) * demand.mean / PAPER_DEMAND.mean
+
+
+class ScaledOrders(nn.Module):
+    """An NNC output map in a unit of stock: ``output(unit * z)``, so that a network working in units of
+    ``unit`` orders whole items (``FloorPositivePart`` after the scaling)."""
+
+    def __init__(self, output: nn.Module, unit: float):
+        super().__init__()
+        self.output = output
+        self.unit = check_positive(unit, "unit")
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.output(z * self.unit)
+
+    def extra_repr(self) -> str:
+        return f"unit={self.unit}"
 
 
 @dataclass(frozen=True)
 class SingleSourcingSetup:
-    """Paper §2.3.1: l = 0, h = 5, b = 495, D ~ U{0, 4}; trained on T = 50 periods and M = 128 paths.
+    """Paper §2.3.1: l = 0, h = 5, b = 495, D ~ U{0, 4}; trained on T = 50 periods and M = 128 paths. Any lead
+    time and any :class:`~neuralcontrol.DiscreteDemand` make another instance of the same recipe.
 
     The network is idinn's: one hidden layer of two CELUs, no bias on the output layer (the input
     layer's bias learns z*), the order ``floor(max(0, .))`` through the straight-through estimator;
     RMSprop with idinn's learning rates (3e-3 for the network, 0.1 for the initial inventory) at a constant
-    rate, the kept model the one with the lowest training loss. The page scores it on ``eval_paths`` common
-    paths of ``eval_periods`` periods drawn with ``eval_seed``.
+    rate, the kept model the one with the lowest training loss. It works in a unit of stock (``unit``; by
+    default :func:`stock_unit`, the lead-time demand's mean over the paper's, so exactly 1 for the paper's
+    instance): it sees the state in that unit and orders in it, so the recipe carries over to another demand
+    size and lead time. The page scores it on ``eval_paths`` common paths of ``eval_periods`` periods drawn
+    with ``eval_seed``.
     """
 
     holding_cost: float = 5.0  # h
     shortage_cost: float = 495.0  # b
     lead_time: int = 0  # l
-    demand_low: int = 0
-    demand_high: int = 4
+    demand: DiscreteDemand = PAPER_DEMAND  # D
     hidden: tuple[int, ...] = (2,)
+    unit: float | None = None  # the network's unit of stock; None: stock_unit(lead_time, demand)
     periods: int = 50  # T
     paths: int = 128  # M
     epochs: int = 2000
@@ -57,18 +101,31 @@ class SingleSourcingSetup:
     eval_paths: int = 256
     eval_seed: int = 2023
 
+    def __post_init__(self):
+        check_nonnegative_int(self.lead_time, "lead_time")
+        if not isinstance(self.demand, DiscreteDemand):
+            raise ValueError(f"demand must be a DiscreteDemand, got {type(self.demand).__name__}")
+        if self.unit is not None:
+            check_positive(self.unit, "unit")
+        else:
+            stock_unit(self.lead_time, self.demand)  # a demand of mean 0 has no unit: refused here
+
     @property
     def system(self) -> SingleSourcing:
         return SingleSourcing(self.holding_cost, self.shortage_cost, self.lead_time)
 
     @property
-    def demand(self) -> DiscreteDemand:
-        return DiscreteDemand.uniform(self.demand_low, self.demand_high)
+    def network_unit(self) -> float:
+        """``unit``, or :func:`stock_unit` of the lead time and the demand where it is None."""
+        return stock_unit(self.lead_time, self.demand) if self.unit is None else float(self.unit)
 
     def model(self) -> InventoryNNC:
-        system = self.system
+        system, unit = self.system, self.network_unit
+        output = FloorPositivePart()
+        if unit != 1.0:  # in unit 1 (the paper's instance) the network is idinn's, without the identity scaling
+            output = ScaledOrders(output, unit)
         policy = NNC(1, n_states=system.n_states, closed_loop=True, hidden=self.hidden, activation=nn.CELU,
-                     output=FloorPositivePart(), output_bias=False)
+                     output=output, output_bias=False, state_scale=unit)
         return InventoryNNC(policy, InitialInventory(system.n_states, value=0.0))
 
 
