@@ -11,7 +11,7 @@ is reported by :func:`load_records` with its line number, never averaged; :func:
 ``<study>.rejected.jsonl`` and runs their seeds again.
 
 Each record carries its provenance: the commit, package versions, CPU model, device, wall time, and a hash of the
-library code the study depends on (:func:`code_hash`, docstrings and comments left out), so that
+library code the study depends on (:func:`~neuralcontrol.studies.code_hash`, docstrings and comments left out), so that
 :func:`stale_studies` can flag records older than the code they came from.
 """
 
@@ -107,8 +107,8 @@ class Study:
             workers import it by name (:func:`run_study` sends the module to a cluster's workers that lack it).
         seeds: how many seeds the study stores by default.
         depends: the library's modules the result depends on (``"training"``, ``"book.sections.mpc"``, a
-            subpackage for all its files); ``None`` (the default): all of :data:`LIBRARY`. Their code, and what
-            ``run`` reaches outside the library (:func:`code_hash`), is hashed into every record.
+            subpackage for all its files); ``None`` (the default): all of :data:`~neuralcontrol.studies.LIBRARY`. Their code, and what
+            ``run`` reaches outside the library (:func:`~neuralcontrol.studies.code_hash`), is hashed into every record.
         headline: the value that :func:`study_table` summarises (the book plots and counts it).
         within: ``within(values) -> bool``: does this seed meet the claim (the paper's, with its tolerance)?
         claim: the claim in words, as the book's table states it.
@@ -161,7 +161,7 @@ class Study:
 
     @property
     def code_hash(self) -> str:
-        """The hash of the code this study's records come from (:func:`code_hash`)."""
+        """The hash of the code this study's records come from (:func:`~neuralcontrol.studies.code_hash`)."""
         return code_hash(LIBRARY if self.depends is None else self.depends, (self.function,))
 
     def __post_init__(self):
@@ -201,7 +201,7 @@ def _module_files(module: str) -> list[Path]:
     return [path.with_suffix(".py")] if path.with_suffix(".py").is_file() else []
 
 
-#: The library's modules, the book layer left out: what a study of a reader's own depends on (``depends=None``).
+#: The library's modules without the book layer, what a study of a reader's own depends on (``depends=None``).
 #: The engine, the book and the figures compute no value of a study, and the package's top only re-exports.
 LIBRARY = tuple(sorted(p.stem for p in PACKAGE.iterdir() if p.stem not in ("book", "plotting", "studies", "__init__",
                                                                            "__main__")
@@ -231,7 +231,7 @@ def _installed_paths() -> tuple[Path, ...]:
 
 
 class UnverifiableInput(ValueError):
-    """A run reaches an object whose state :func:`code_hash` cannot see, so its records could not be told apart
+    """A run reaches an object whose state :func:`~neuralcontrol.studies.code_hash` cannot see, so its records could not be told apart
     from those of another state."""
 
 
@@ -241,7 +241,7 @@ class _Reach:
     of every object they read (numbers, strings, containers, arrays and tensors by their bytes, dataclasses and
     instances of the user's classes by their fields). The library (:data:`PACKAGE`), the standard library and
     installed packages are not followed: ``depends`` and the records' versions name them. An object of another
-    kind whose state cannot be seen raises :class:`UnverifiableInput`."""
+    kind whose state cannot be seen raises :class:`~neuralcontrol.studies.UnverifiableInput`."""
 
     def __init__(self, function: Callable):
         self.own = function.__module__
@@ -447,7 +447,7 @@ def code_hash(depends: tuple[str, ...], functions: tuple[Callable, ...] = ()) ->
     """A hash of the code of the library's modules ``depends`` and of what ``functions`` reach outside the
     library, 16 hex digits: the code of the functions and classes of their own module and of the user's modules
     they use, and the state of every constant they read (arrays and tensors by their bytes). Docstrings and
-    comments are left out. An object whose state cannot be seen raises :class:`UnverifiableInput`."""
+    comments are left out. An object whose state cannot be seen raises :class:`~neuralcontrol.studies.UnverifiableInput`."""
     digest = hashlib.sha256()
     for module in sorted(set(depends)):
         for path in _module_files(module):
@@ -686,7 +686,7 @@ class FailedSeeds(RuntimeError):
 
 
 def load_failures(study: str, folder: str | os.PathLike) -> dict[int, dict]:
-    """The failure records of ``study`` (:func:`compute_record`), by seed (the latest of each); lines that do not
+    """The failure records of ``study`` (``compute_record``), by seed (the latest of each); lines that do not
     parse are left out (they only explain a failure, they hold no result)."""
     path = Path(folder) / f"{study}.failed.jsonl"
     failures = {}
@@ -709,9 +709,9 @@ def run_study(study: Study, folder: str | os.PathLike, *, seeds: Optional[int] =
     """Compute the missing seeds ``0 .. seeds-1`` of ``study`` on Dask and append their records; return all.
 
     Resuming never mixes code: when seeds are to run and stored records come from other code than the current
-    (their :func:`code_hash`), it refuses (check them with :func:`verify_studies`, or start a new folder). A seed
+    (their :func:`~neuralcontrol.studies.code_hash`), it refuses (check them with :func:`verify_studies`, or start a new folder). A seed
     whose run raises is recorded in ``<study>.failed.jsonl`` while the other seeds carry on; at the end
-    :class:`FailedSeeds` reports every failed seed, and later runs skip them unless ``retry_failed``.
+    :class:`~neuralcontrol.studies.FailedSeeds` reports every failed seed, and later runs skip them unless ``retry_failed``.
 
     Args:
         study: what to run.
