@@ -16,8 +16,8 @@ __all__ = ["phases_and_map", "controls_and_order"]
 
 def phases_and_map(runs: dict, rows: int, cols: int, *, every: int = 8) -> plt.Figure:
     """One column per named evaluation of a ``rows x cols`` lattice: every ``every``-th phase over time with the
-    levels 0 and +-pi/4 (top), and the final phases on the lattice (bottom). The map's origin is the lower left, so
-    the first nodes are its lower rows."""
+    levels 0 and +-pi/4 (top), and the final phases on the lattice (bottom), each panel titled with its evaluation's
+    name. The map's origin is the lower left, so the first nodes are its lower rows."""
     fig, axes = plt.subplots(2, len(runs), figsize=(8.0, 6.0), gridspec_kw={"height_ratios": [1, 1.1]},
                              layout="constrained", squeeze=False)
     letters = "abcdefghijkl"
@@ -31,7 +31,7 @@ def phases_and_map(runs: dict, rows: int, cols: int, *, every: int = 8) -> plt.F
         ax = axes[1, k]
         image = ax.imshow(ev.theta[-1].reshape(rows, cols), origin="lower", cmap="RdBu",
                           vmin=-math.pi / 2, vmax=math.pi / 2)
-        ax.set(title=f"({letters[k + len(runs)]}) " + r"$\theta_i(T)$", xticks=[], yticks=[])
+        ax.set(title=f"({letters[k + len(runs)]}) {title}, " + r"$\theta_i(T)$", xticks=[], yticks=[])
     fig.colorbar(image, ax=axes[1, :].tolist(), shrink=0.8, label=r"$\theta_i(T)$")
     return fig
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib import patheffects
 
 from ..dynamics.predator_prey import REPLICA
 from .colors import COLORS
@@ -16,10 +17,11 @@ PREY, PREDATORS, RICH = 0, 1, 2  # the columns of the ABM's counts
 
 def abm_snapshot(abm, state, replica: int = 0, window: int = 51) -> plt.Figure:
     """Nutrient-rich (green) and poor (brown) cells with prey and predators of one replica of an
-    :class:`~neuralcontrol.dynamics.ABMState`, in a ``window x window`` corner of the grid and on the whole grid."""
+    :class:`~neuralcontrol.dynamics.ABMState`, in a ``window x window`` corner of the grid and on the whole grid;
+    the legend below the panels, which the grid fills."""
     L = abm.L
     rich = (state.rich_from.view(state.replicas, L, L)[replica] <= state.t).numpy()
-    fig, axes = plt.subplots(1, 2, figsize=(8.0, 4.0))
+    fig, axes = plt.subplots(1, 2, figsize=(8.0, 4.4), layout="constrained")
     cmap = plt.matplotlib.colors.ListedColormap(["#d2b48c", "#7cb342"])
     for ax, size in zip(axes, (window, L)):
         ax.imshow(rich[:size, :size], origin="lower", cmap=cmap, vmin=0, vmax=1,
@@ -32,10 +34,10 @@ def abm_snapshot(abm, state, replica: int = 0, window: int = 51) -> plt.Figure:
                        c=color, marker=marker, edgecolors="none" if size == L else "k",
                        linewidths=0.3, label=label)
         ax.set(xlim=(0, size), ylim=(0, size), xticks=[], yticks=[],
-               title=f"{size} x {size}" + (" (the paper's window)" if size == window else " (the simulated grid)"))
+               title=f"{size} × {size}" + (" (the paper's window)" if size == window else " (the simulated grid)"))
         ax.grid(False)
-    axes[0].legend(loc="upper right", fontsize=8, frameon=True)
-    fig.tight_layout()
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=2, frameon=True,
+               facecolor="#d2b48c")  # the nutrient-poor colour: white prey show on it, as on the grid
     return fig
 
 
@@ -56,7 +58,7 @@ def abm_counts(counts: np.ndarray, onset: int, targets, paper_targets=None) -> p
     ax.legend(fontsize=7, ncol=2)
     ax_rich.plot(k, counts[:, RICH], color="#7cb342", lw=1.0)
     ax_rich.axvline(onset, color=COLORS["reference"], ls="--", lw=1.0)
-    ax_rich.set(xlabel="time step $k$", ylabel="nutrient-rich cells $a_k$", title="rich cells")
+    ax_rich.set(xlabel="time step $k$", ylabel="nutrient-rich cells $a_k$", title="nutrient-rich cells")
     fig.tight_layout()
     return fig
 
@@ -79,14 +81,17 @@ def removal_training(history: list[float], reached: list[tuple[float, float]], t
 
 def removal_loss_surface(grid, trained, paper_w=None) -> plt.Figure:
     """log10 J2 over a :func:`~neuralcontrol.removal_grid_search` grid, with its arg-min, its fitted-plane
-    optimum, the ``trained`` ``w`` and (where given) the paper's ``w``."""
-    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    optimum, the ``trained`` ``w`` and (where given) the paper's ``w``; the legend below the plot, off the
+    surface."""
+    fig, ax = plt.subplots(figsize=(5.2, 4.6), layout="constrained")
     dw1, dw2 = np.diff(grid.w1s).mean(), np.diff(grid.w2s).mean()
     image = ax.imshow(np.log10(grid.J).T, origin="lower", aspect="auto", cmap="viridis",
                       extent=(grid.w1s[0] - dw1 / 2, grid.w1s[-1] + dw1 / 2,
                               grid.w2s[0] - dw2 / 2, grid.w2s[-1] + dw2 / 2))
     fig.colorbar(image, ax=ax, label=r"$\log_{10} J_2$")
-    ax.plot(*grid.best, marker="s", ms=9, mfc="none", mec="white", mew=2, ls="none", label="grid arg-min")
+    # a black rim keeps the white square visible in the legend, on white, as well as on the surface
+    ax.plot(*grid.best, marker="s", ms=9, mfc="none", mec="white", mew=2, ls="none", label="grid arg-min",
+            path_effects=[patheffects.withStroke(linewidth=3.5, foreground="black")])
     ax.plot(*grid.fitted_optimum, marker="D", ms=7, mfc="none", mec="orange", mew=2, ls="none",
             label="fitted-plane optimum")
     ax.plot(*trained, marker="*", ms=13, color=COLORS["nnc"], ls="none", label="trained NNC")
@@ -94,6 +99,5 @@ def removal_loss_surface(grid, trained, paper_w=None) -> plt.Figure:
         ax.plot(*paper_w, marker="o", ms=8, mfc="none", mec="black", mew=1.5, ls="none", label="paper's trained $w$")
     ax.set(xlabel="$w_1$ (prey removal)", ylabel="$w_2$ (predator removal)")
     ax.grid(False)
-    ax.legend(fontsize=8, loc="upper right", frameon=True)
-    fig.tight_layout()
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=9)
     return fig

@@ -49,7 +49,7 @@ class Trace:
 
 
 def states_and_controls(traces: Sequence[Trace], *, time_label: str = "$t$", state_label: str = "$x(t)$",
-                        control_label: str = "$u(t)$", titles: tuple[str, str] = ("(a)", "(b)"),
+                        control_label: str = "$u(t)$", titles: tuple[str, str] = ("(a) state", "(b) control"),
                         legend: Optional[str] = "control", legend_kw: Optional[dict] = None) -> plt.Figure:
     """(a) the states and (b) the controls of each :class:`Trace`, in the order given, with the legend in the
     ``"state"`` panel, the ``"control"`` panel, ``"both"`` or neither (``None``). The axis labels are TeX, by
