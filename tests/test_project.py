@@ -168,7 +168,7 @@ LAYERS = [{"_checks"}, {"costs", "conformal", "studies"}, {"dynamics"}, {"contro
           {"baselines", "training"}, {"plotting"}, {"book"}, {"__init__", "__main__"}]
 #: The book layer's own order (neuralcontrol.book): the sections build on its style and its results, the registry of
 #: studies names the sections, the views read the registry, the command line uses them all.
-BOOK_LAYERS = [{"style", "results"}, {"schematics", "sections"}, {"studies"}, {"views"}, {"reproduce"}, {"__init__"}]
+BOOK_LAYERS = [{"tables"}, {"style", "results"}, {"schematics", "sections"}, {"studies"}, {"views"}, {"reproduce"}, {"__init__"}]
 
 
 def _package_imports(package=ROOT / "src" / "neuralcontrol"):

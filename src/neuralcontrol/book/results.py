@@ -114,7 +114,7 @@ PAPER_VALUES: dict[str, PaperValue] = {
     "beverton_holt.J1_direct": PaperValue("J1 of the direct optimum (L-BFGS-B), x0 = 1", None, "§2.1", reproduction=ROUNDING),
     "beverton_holt.J1_nnc": PaperValue("J1 of the NNC (5 x 4 ReLU, open loop), x0 = 1", None, "§2.1, Fig. 2", reproduction=STEADY_TRAINING),
     "beverton_holt.nnc_gap": PaperValue("relative gap (J1_oc - J1_nnc) / J1_oc", None, "§2.1", reproduction=trained(0.0, "the gap is a difference of two J1 near 1.77: the NNC's J1 may move by 1e-6 of itself, so the gap by 2e-6", abs=2e-6)),
-    "beverton_holt.sweep_vs_direct": PaperValue("max |u_sweep - u_direct| over k", None, "§2.1", reproduction=Reproduction(abs=1e-6, reason="the distance between two solutions at L-BFGS-B's stopping tolerance: only its bound, 1e-6 (asserted), is a result")),
+    "beverton_holt.sweep_vs_direct": PaperValue("largest difference of the sweep's and the direct method's controls", None, "§2.1", reproduction=Reproduction(abs=1e-6, reason="the distance between two solutions at L-BFGS-B's stopping tolerance: only its bound, 1e-6 (asserted), is a result")),
     # §2.2 predator–prey ABM
     "predator_prey.free_predators": PaperValue("free run: mean predators over the last 100 of 1000 steps", 1896, "§2.2", 0.05 * 1896, "5 %: the ABM's movement rule is unspecified", reproduction=ROUNDING),
     "predator_prey.free_prey": PaperValue("free run: mean prey over the last 100 of 1000 steps", 4159, "§2.2", 0.05 * 4159, "5 %: the ABM's movement rule is unspecified", reproduction=ROUNDING),
@@ -154,14 +154,14 @@ PAPER_VALUES: dict[str, PaperValue] = {
     # §3.3 Kuramoto
     "kuramoto.energy_ratio": PaperValue("E_NODEC / E_AGM, n = 2500 (16 x 16 ELU NODEC, both fixed-step RK4)", 1.0045, "§3.3", 0.02, "2 %: each method stops one gradient step from its own initial control", reproduction=BISECTED),
     "kuramoto.order_ratio": PaperValue("r_NODEC(T) / r_AGM(T), n = 2500", 0.9999, "§3.3", 0.001, "1e-3: both reach r(T) = 0.9999 by construction", reproduction=STEADY_TRAINING),
-    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as kuramoto.energy_ratio", why_differs="the reference code's 2-neuron network gives a nearly constant control after one step (errata)", reproduction=BISECTED),
+    "kuramoto.energy_ratio_reference_net": PaperValue("E_NODEC / E_AGM with the reference code's 2-neuron NODEC", 1.0045, "§3.3", 0.02, "as the section's E_NODEC / E_AGM", why_differs="the reference code's 2-neuron network gives a nearly constant control after one step (errata)", reproduction=BISECTED),
     "kuramoto.time_agm": PaperValue("AGM wall time (s), reference set-up (dopri5 unaware of the control's jumps)", 74, "§3.3", None, "machine-dependent", why_differs='wall time on another machine', reproduction=WALL_TIME),
     "kuramoto.time_nodec": PaperValue("NODEC wall time (s), adaptive dopri5", 1.03, "§3.3", None, "machine-dependent", why_differs='wall time on another machine', reproduction=WALL_TIME),
     "kuramoto.time_ratio_reference": PaperValue("wall time AGM (reference set-up) / NODEC (dopri5)", 74 / 1.03, "§3.3 (74 s / 1.03 s)", None, "machine- and set-up-dependent: the section's question", why_differs='the ratio comes from the integrator set-up, not the method (errata)', reproduction=WALL_TIME),
     "kuramoto.time_ratio_matched": PaperValue("wall time AGM / NODEC, both fixed-step RK4 with the same steps", None, "§3.3 (not in the paper)", reproduction=WALL_TIME),
     "kuramoto.evaluations_ratio": PaperValue("forward evaluations per AGM run, reference set-up / fixed-step RK4", None, "§3.3 (not in the paper)", reproduction=Reproduction(rel=1e-3, reason="a ratio of counts of evaluations: another CPU's rounding may accept or reject one adaptive step more, about 1 in 8000")),
     "kuramoto.K_star_ratio": PaperValue("K* of the reference code / K* of the paper's formula, n = 2500", None, "§3.3 (errata)", reproduction=ROUNDING),
-    "kuramoto.periodic_energy_ratio": PaperValue("E_NODEC / E_AGM on the periodic 50 x 50 lattice", 1.0045, "§3.3 (the paper's lattice)", 0.02, "as kuramoto.energy_ratio", reproduction=BISECTED),
+    "kuramoto.periodic_energy_ratio": PaperValue("E_NODEC / E_AGM on the periodic 50 x 50 lattice", 1.0045, "§3.3 (the paper's lattice)", 0.02, "as the section's E_NODEC / E_AGM", reproduction=BISECTED),
     "kuramoto.fig12_sync_order": PaperValue("Fig. 12 (c): r(T) of the NODEC trained on J8, n = 1024", None, "§3.3, Fig. 12 (c, f)", reproduction=STEADY_TRAINING),
     "kuramoto.fig12_free_order": PaperValue("Fig. 12 (a): r(T) without control (u = 1), n = 1024", None, "§3.3, Fig. 12 (a, d)", reproduction=integrated(1e-7)),
     "kuramoto.fig12_two_phase_ratio": PaperValue("Fig. 12 (b): J9 without control / J9 of the NODEC trained on J9", None, "§3.3, Fig. 12 (b, e)", reproduction=STEADY_TRAINING),
@@ -282,8 +282,9 @@ class Results:
             def _constructor(self):
                 return WholeText
 
-            def _repr_html_(self) -> str:
-                return self.to_html()
+            def _repr_html_(self) -> str:  # the row labels are the records' keys: shown as code
+                from .tables import Table
+                return Table(pd.DataFrame(self), code_index=True)._repr_html_()
 
             def __repr__(self) -> str:
                 return self.to_string()
