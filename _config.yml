@@ -67,7 +67,7 @@ sphinx:
     bibtex_default_style: authoryear  # book/_ext/bibliography_style.py: the list labelled as the text cites
     nb_merge_streams: true
     nb_render_markdown_format: myst  # a cell's Markdown output (the benchmark tables) has pipe tables: CommonMark has none
-    numfig: true
+    numfig: false  # the captions and equations carry the paper's numbers, not a running number of the book's
     suppress_warnings: ["mystnb.unknown_mime_type"]
     intersphinx_mapping: {}
     autodoc_typehints: none  # types are in the docstrings; torch has no inventory offline
@@ -75,4 +75,5 @@ sphinx:
     html_context:
       default_mode: auto  # else the theme logs "Got invalid theme mode" on a first visit
     html_static_path: [book/_static]
-    html_css_files: [book.css]  # prose tables wrap inside the column
+    html_css_files: [book.css]  # prose tables wrap inside the column, stack on a phone; print wraps code
+    html_js_files: [tables.js]  # each table cell learns its column name, for the phone layout

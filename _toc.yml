@@ -5,6 +5,7 @@ parts:
   - caption: Front matter
     chapters:
       - file: book/notation
+      - file: book/paper_figures
       - file: book/schematics
   - caption: Discrete-time dynamics (paper §2)
     chapters:

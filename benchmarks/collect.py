@@ -38,8 +38,8 @@ def _row(section, task, anchor, ours_s, anchor_s, run, note="", *, plain_s=None)
             "load_warning": run.get("load_warning", False), "note": note}
 
 
-#: Where a goal missed by a row is explained: the measured profile of where its time goes.
-PROFILE_NOTE = "missed: see the profile under the table"
+#: Where a row slower than its target is explained: the measured profile of where its time goes.
+PROFILE_NOTE = "where its time goes: under the table"
 
 
 def inventory_rows(data: dict, plain: dict | None = None) -> list[dict]:
@@ -49,18 +49,18 @@ def inventory_rows(data: dict, plain: dict | None = None) -> list[dict]:
                        f"idinn {env['idinn']['version']}", "load_warning": bool(data.get("load_warning"))}
     ours, idinn = data["neuralcontrol"], data["idinn"]
     return [
-        _row("§2.3", "dual-sourcing dynamic program, to convergence", "idinn 0.2 DynamicProgrammingController",
+        _row("§2.3", "dual-sourcing dynamic program, to convergence", "idinn 0.2 `DynamicProgrammingController`",
              ours["dp"]["wall_s_median"], idinn["dp"]["fit_wall_s"], run, "numba compile excluded"),
-        _row("§2.3", "CDI grid search, idinn's 729 points, 1000 periods", "idinn 0.2 CappedDualIndexController",
+        _row("§2.3", "CDI grid search, idinn's 729 points, 1000 periods", "idinn 0.2 `CappedDualIndexController`",
              ours["cdi"]["crn_search_idinn_grid"]["wall_s_median"], idinn["cdi"][0]["fit_wall_s"], run,
              "ours and plain: 16 common paths per point; idinn: one"
              + ("" if plain is None else "; plain: numpy, timed beside ours in benchmarks/plain"),
              plain_s=None if plain is None else plain["tasks"]["cdi_search_idinn_grid"]["plain_s"]),
         _row("§2.3", "single-sourcing NNC training, per epoch (batch 128, 50 periods)",
-             "idinn 0.2 SingleSourcingNeuralController", ours["single_nnc"]["s_per_epoch"],
+             "idinn 0.2 `SingleSourcingNeuralController`", ours["single_nnc"]["s_per_epoch"],
              idinn["single_nnc"]["s_per_epoch"], run),
         _goal_row(_row("§2.3", "dual-sourcing NNC training, per epoch (batch 500, 1000 periods)",
-                       "idinn 0.2 DualSourcingNeuralController", ours["dual_nnc"]["s_per_epoch"],
+                       "idinn 0.2 `DualSourcingNeuralController`", ours["dual_nnc"]["s_per_epoch"],
                        idinn["dual_nnc"]["s_per_epoch"], run), "≥ 5× idinn", lambda r: r["speedup"] >= 5,
                   ours["dual_nnc"].get("profile")),
     ]
@@ -139,7 +139,7 @@ def plain_rows(data: dict) -> list[dict]:
         row("§2.3", f"exact costs of the section's CDI grid ({t['cdi_exact_scan']['points']} policies)",
             t["cdi_exact_scan"]),
         _row("§2.3", "dual-sourcing dynamic program (relative value iteration), paper's instance",
-             "the same, damped (τ = 0.5, this library's former default)", vi["ours_s"], vi["plain_s"], run,
+             "the same, damped (τ = 0.5), which needs more iterations", vi["ours_s"], vi["plain_s"], run,
              f"{vi['iterations']} against {vi['damped_iterations']} iterations"),
         *[row("§4", f"the §4 system under a given control u*(t), rtol 1e-10, {name}", result,
               f"{result['evaluations']} evaluations; error at T {result['error_at_T']:.0e} "

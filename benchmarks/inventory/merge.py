@@ -89,7 +89,7 @@ def table(idinn: dict, ours: dict, cross: dict) -> list[list[str]]:
         for run in cdi_i:
             sp = run["sourcing_periods"]
             rows.append([f"CDI grid search on idinn's grid ({run['grid_points']} points), wall time: idinn `fit` "
-                         f"(sourcing_periods={sp}, batch 1) vs ours `cdi_grid_search` ({crn_i['periods']} periods x "
+                         f"(`sourcing_periods={sp}`, batch 1) vs ours `cdi_grid_search` ({crn_i['periods']} periods x "
                          f"{crn_i['trajectories']} common paths)",
                          fmt_s(run["fit_wall_s"]), fmt_s(crn_i["wall_s_median"]),
                          ratio(run["fit_wall_s"], crn_i["wall_s_median"])])
@@ -100,9 +100,9 @@ def table(idinn: dict, ours: dict, cross: dict) -> list[list[str]]:
         for run in cdi_i:
             sp = run["sourcing_periods"]
             x = xs.get(sp, {})
-            rows.append([f"CDI parameters chosen (S_e, S_r, cap): idinn `fit` (sourcing_periods={sp}) vs ours "
+            rows.append([f"CDI parameters chosen (S_e, S_r, cap): idinn `fit` (`sourcing_periods={sp}`) vs ours "
                          f"`cdi_grid_search`", cdi_params(run["best"]), cdi_params(crn["best"]), "—"])
-            rows.append([f"CDI search's own estimate of its choice's cost (idinn sourcing_periods={sp})",
+            rows.append([f"CDI search's own estimate of its choice's cost (idinn `sourcing_periods={sp}`)",
                          f"{run['reported_cost']:.4f}", f"{crn['best_crn_cost']:.4f}", "—"])
             if x:
                 rows.append(["CDI exact cost of that choice as a Sun–Van Mieghem CDI (`nc.CappedDualIndexPolicy`)",
@@ -165,9 +165,10 @@ def collect(parts_dir: Path, wall_s, command: str) -> dict:
 
 
 NOTES = [
-    "Sun–Van Mieghem CDI (`nc.CappedDualIndexPolicy`): q_e = (S_e − I_k − q^r_{k−2})^+, "
-    "q_r = min((S_r − I_k − q^r_{k−2} − q^r_{k−1})^+, cap). idinn 0.2's rule sums an empty pipeline slice for the "
-    "regular inventory position (l_e = 0), so its q_r = min((S_r − I_k)^+, cap): the same parameters mean a "
+    "Sun–Van Mieghem CDI (`nc.CappedDualIndexPolicy`): $q^{\\rm e}_k = (S_e - I_k - q^{\\rm r}_{k-2})^+$, "
+    "$q^{\\rm r}_k = \\min((S_r - I_k - q^{\\rm r}_{k-2} - q^{\\rm r}_{k-1})^+, \\mathrm{cap})$. idinn 0.2's rule "
+    "sums an empty pipeline slice for the regular inventory position ($l_e = 0$), so its "
+    "$q^{\\rm r}_k = \\min((S_r - I_k)^+, \\mathrm{cap})$: the same parameters mean a "
     "different policy, and its grid search scores each point on fresh random demand (no common random numbers).",
     "idinn's DP wall time is `fit` after a separate numba warm-up; it includes the 1000-period simulation that "
     "`fit` always runs for its final log line. Exact costs come from `nc.evaluate_policy` on the truncated MDP.",

@@ -33,7 +33,7 @@ PARAMS = dict(
 
 # What differs from NetLogo's Wolf Sheep Predation, as read in the installed Mesa source.
 NOTES = (
-    "Mesa's own WolfSheep (mesa.examples.advanced.wolf_sheep), rules unchanged, its DataCollector on. "
+    "Mesa's own WolfSheep (`mesa.examples.advanced.wolf_sheep`), rules unchanged, its DataCollector on. "
     "Differences from NetLogo: animals hop to one of the 4 von Neumann neighbour cells of a torus grid "
     "instead of NetLogo's continuous walk (rt random 50, lt random 50, fd 1); the moves are not random: "
     "sheep pick a neighbour cell with no wolf, preferring grown grass (stay put if every neighbour has a "

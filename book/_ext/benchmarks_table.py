@@ -15,6 +15,8 @@ from sphinx.util.docutils import SphinxDirective
 
 
 def _seconds(s: float) -> str:
+    if s >= 1000:  # 16,864 s, not 1.69e+04 s
+        return f"{s:,.0f} s"
     for scale, unit in ((1.0, "s"), (1e-3, "ms"), (1e-6, "µs"), (1e-9, "ns")):
         if s >= scale:
             return f"{s / scale:.3g} {unit}"
@@ -36,7 +38,7 @@ def _times(x) -> str:
 def _goal(row: dict) -> str:
     if row.get("goal") is None:
         return ""
-    return f"{row['goal']}: {'met' if row['met'] else '**missed**'}"
+    return f"the book's target {row['goal']}: {'met' if row['met'] else '**not reached**'}"
 
 
 def _note(row: dict) -> str:

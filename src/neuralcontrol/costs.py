@@ -73,7 +73,7 @@ def _checked(value: torch.Tensor, shape: tuple, name: str) -> torch.Tensor:
 
 
 class ContinuousCost:
-    """``J = int_{t_0}^{t_N} L(t, x, u) dt + V(x(t_N))``, the paper's Eq. (24), one value per
+    r""":math:`J = \int_{t_0}^{t_N} L(t, x, u)\,\mathrm{d}t + V(x(t_N))`, the paper's Eq. (24), one value per
     trajectory, on a :class:`neuralcontrol.Solution` (or ``t``, ``x``, ``u``).
 
     The running cost is integrated by the trapezoidal rule on the solution's own time grid (error

@@ -67,7 +67,7 @@ class RemovalLoss:
         return j2_loss(means, self.targets)
 
     def record(self, epochs: int) -> list[Reached]:
-        """The record of epochs ``0 .. epochs - 1`` (NaN for an epoch not run in this process, e.g. one before a
+        """The record of epochs ``0 .. epochs - 1`` (``nan`` for an epoch not run in this process, e.g. one before a
         training run resumed from its checkpoint)."""
         epochs = check_nonnegative_int(epochs, "epochs")
         nan = (float("nan"),) * 4

@@ -61,10 +61,9 @@ class GeneralizedLotkaVolterra(ControlledVectorField):
 
 
 class Dosing:
-    """An open-loop controller that gives drug ``c`` the dose ``doses[c]``: a constant (a number >= 0) or a
-    function of time, ``dose(t)`` for a 1-D tensor ``t`` of times with one dose per time (a NODEC's output, say).
-
-        u(t) = (d_0(t), ..., d_{m-1}(t)),   the same for every trajectory of the batch
+    r"""An open-loop controller that gives drug ``c`` the dose ``doses[c]``: a constant (a number >= 0) or a
+    function of time, ``dose(t)`` for a 1-D tensor ``t`` of times with one dose per time (a NODEC's output, say):
+    :math:`u(t) = (d_0(t), \dots, d_{m-1}(t))`, the same for every trajectory of the batch.
 
     ``dosing(t, x)`` gives ``(batch, m)`` at one time (what the solver asks for), ``dosing.trajectory(t, x)``
     gives ``(len(t), batch, m)`` on a grid in one call (what :func:`neuralcontrol.solve` records as the solution's

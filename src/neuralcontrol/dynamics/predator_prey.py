@@ -650,7 +650,7 @@ class PredatorPreyABM:
 
 # ----------------------------------------------------------------------------- the paper's cost J2
 def reached_means(x: torch.Tensor, last: int = 100) -> torch.Tensor:
-    """Eqs. (reached_prey, reached_predators): the mean of each replica's ``x`` over its last
+    """The paper's Eqs. (9) and (10): the mean of each replica's ``x`` over its last
     ``last`` steps (``T'``); ``x`` is ``(steps+1, replicas, 2)``, the result ``(replicas, 2)``."""
     last = check_positive_int(last, "last")
     if x.shape[0] - 1 < last:
