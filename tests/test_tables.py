@@ -74,9 +74,3 @@ def test_frame_must_be_a_table():
     with pytest.raises(ValueError, match="frame must be"):
         Table([[1, 2]])
 
-
-def test_long_text_may_wrap_and_numbers_and_short_labels_stay_on_one_line():
-    table = Table(pd.DataFrame({"verdict": ["holds for most seeds, not all (1 fail)", "19 of 20"],
-                                "median": [3.549e-05, 0.5]}), formats={"median": ".4g"})
-    assert cells(table._repr_html_()) == ['<span class="wrap">holds for most seeds, not all (1 fail)</span>',
-                                          "3.549e-05", "19 of 20", "0.5"]

@@ -12,9 +12,6 @@ import pandas as pd
 
 __all__ = ["Table", "MISSING"]
 
-#: A text cell longer than this many characters may wrap on the page; shorter ones (numbers, labels) do not.
-WRAP_LONGER_THAN = 16
-
 #: What a cell shows where its value does not exist (pandas' NaN); the table's ``note`` says why.
 MISSING = "—"
 
@@ -74,27 +71,25 @@ class Table:
 
     @staticmethod
     def _html_cell(show: Optional[Callable[[object], str]], code: bool) -> Callable[[object], str]:
-        """A cell's HTML, escaped (``to_html`` then escapes nothing): its formatted text, as code where asked; a long
-        text in a span that may wrap (the page keeps numbers and short labels on one line)."""
-        def cell(value) -> str:
-            text = show(value) if show else str(value)
-            markup = f"<code>{html.escape(text)}</code>" if code else html.escape(text)
-            return f'<span class="wrap">{markup}</span>' if len(text) > WRAP_LONGER_THAN else markup
-        return cell
+        """A cell's HTML, escaped (``to_html`` then escapes nothing): its formatted text, as code where asked."""
+        wrap = "<code>{}</code>" if code else "{}"
+        return lambda value: wrap.format(html.escape(show(value) if show else str(value)))
 
     def _repr_html_(self) -> str:
-        # every label, header and text cell is escaped here, so that code can be marked up: to_html escapes nothing
-        frame, formatters = self.frame, self._formatters() or {}
-        cells = {}
-        for column in frame.columns:
-            show, code = formatters.get(column), column in self.code_columns
-            if show is not None or code or not pd.api.types.is_numeric_dtype(frame[column]):
-                cells[html.escape(str(column))] = self._html_cell(show, code)
-        label = (lambda v: f"<code>{html.escape(str(v))}</code>") if self.code_index else (lambda v: html.escape(str(v)))
-        frame = frame.rename(index=label, columns=lambda c: html.escape(str(c)))
-        frame.index.names = [html.escape(str(n)) if n is not None else None for n in frame.index.names]
-        table = frame.to_html(formatters=cells or None, na_rep=self.missing, border=0, classes="results-table marked-wrap",
-                              escape=False)
+        frame, formatters, escape = self.frame, self._formatters(), True
+        if self.code_index or self.code_columns:  # code as <code>: the cells are escaped here, to_html then does not
+            frame = frame.copy()
+            if self.code_index:
+                frame.index = pd.Index([f"<code>{html.escape(str(label))}</code>" for label in frame.index],
+                                       name=frame.index.name)
+            formatters = dict(formatters or {})
+            for column in frame.columns:
+                show, code = formatters.get(column), column in self.code_columns
+                if show is not None or code or not pd.api.types.is_numeric_dtype(frame[column]):
+                    formatters[column] = self._html_cell(show, code)
+            escape = False
+        table = frame.to_html(formatters=formatters, na_rep=self.missing, border=0, classes="results-table",
+                              escape=escape)
         caption = f"<p class=\"results-caption\">{html.escape(self.caption)}</p>\n" if self.caption else ""
         note = f"\n<p class=\"results-note\">{html.escape(self.note)}</p>" if self.note else ""
         return f"{caption}{table}{note}"
