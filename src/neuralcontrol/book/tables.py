@@ -37,12 +37,12 @@ class Table:
             unknown = sorted(set(formats) - set(frame.columns))
             if unknown:
                 raise ValueError(f"formats: no column {unknown} in the table (it has {list(frame.columns)})")
-        if frame.isna().to_numpy().any() and not note:
-            raise ValueError("note: the table has missing values; say why they are missing")
-        self.frame, self.formats, self.note, self.caption, self.missing = frame, formats, note, caption, missing
         unknown = sorted(set(code_columns) - set(frame.columns))
         if unknown:
             raise ValueError(f"code_columns: no column {unknown} in the table (it has {list(frame.columns)})")
+        if frame.isna().to_numpy().any() and not note:
+            raise ValueError("note: the table has missing values; say why they are missing")
+        self.frame, self.formats, self.note, self.caption, self.missing = frame, formats, note, caption, missing
         self.code_index, self.code_columns = code_index, tuple(code_columns)
 
     def _formatters(self) -> Optional[dict]:

@@ -4,9 +4,8 @@ seed 0 of its study. Reading only: the studies run with ``python -m neuralcontro
 
 from __future__ import annotations
 
-import re
-
 import math
+import re
 from typing import Iterable, Mapping, Optional
 
 import matplotlib.pyplot as plt
@@ -47,6 +46,7 @@ QUANTITIES = {
     "mpc": "NODEC's cost $J_{10}$",
     "conformal": "coverage of the\n90 % intervals",
 }
+
 
 def quantity(name: str) -> str:
     """Study ``name``'s headline value in words as plain text, for a table or a printed line (``$J_{10}$`` as J10,
